@@ -1,0 +1,35 @@
+# Every target bootstraps the virtual environment when it is missing.
+PY      := .venv/bin/python
+PIP     := .venv/bin/pip
+STAMP   := .venv/.installed
+PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator gail_trainer turtlebot_controller ros2_ws
+MISSION ?= foraging
+ROBOTS  ?= 3
+
+.PHONY: setup sim test test-all bench clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt requirements.lock Makefile
+	test -x $(PY) || python3 -m venv .venv
+	$(PIP) install -q --upgrade "pip<26"
+	$(PIP) install -q torch==2.13.0
+	$(PIP) install -q -c requirements.lock -r requirements.txt
+	$(PIP) install -q --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e ./$(p))
+	$(PIP) check
+	touch $(STAMP)
+
+sim: $(STAMP)
+	.venv/bin/swarmgail sim --mission $(MISSION) --robots $(ROBOTS)
+
+test: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+test-all: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) benchmarks/run.py
+
+clean:
+	rm -rf .venv build

@@ -1,0 +1,10 @@
+"""The `swarmgail` orchestrator and command-line interface."""
+from setuptools import find_packages, setup
+
+setup(
+    name="swarmgail",
+    version="0.1.0",
+    packages=find_packages(include=["swarmgail", "swarmgail.*"]),
+    install_requires=["numpy", "pyyaml", "swarm_sim_node", "swarm_behaviors", "feature_aggregator"],
+    entry_points={"console_scripts": ["swarmgail = swarmgail.cli:main"]},
+)
