@@ -10,9 +10,8 @@ ROBOTS  ?= 3
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt requirements.lock Makefile
+$(STAMP): requirements.txt requirements.lock
 	test -x $(PY) || python3 -m venv .venv
-	$(PIP) install -q --upgrade "pip<26"
 	$(PIP) install -q torch==2.13.0
 	$(PIP) install -q -c requirements.lock -r requirements.txt
 	$(PIP) install -q --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e ./$(p))
