@@ -6,7 +6,7 @@ PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator gail_trainer turtl
 MISSION ?= foraging
 ROBOTS  ?= 3
 
-.PHONY: setup sim test test-all bench clean
+.PHONY: setup sim test test-all bench bench-setup clean
 
 setup: $(STAMP)
 
@@ -27,8 +27,23 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(PY) -m pytest -q
 
-bench: $(STAMP)
-	$(PY) benchmarks/run.py
+# VMAS, the simulator baseline, gets its own venv: it pulls the old `gym`, which breaks `imitation`.
+BENCH_VENV  := build/bench-venv
+BENCH_PY    := $(BENCH_VENV)/bin/python
+BENCH_STAMP := $(BENCH_VENV)/.installed
+
+bench-setup: $(BENCH_STAMP)
+
+$(BENCH_STAMP): benchmarks/vmas-requirements.txt Makefile
+	test -x $(BENCH_PY) || python3 -m venv $(BENCH_VENV)
+	$(BENCH_PY) -m pip install -q --upgrade "pip<26"
+	$(BENCH_PY) -m pip install -q torch==2.13.0
+	$(BENCH_PY) -m pip install -q -r benchmarks/vmas-requirements.txt
+	$(BENCH_PY) -m pip check
+	touch $(BENCH_STAMP)
+
+bench: $(STAMP) $(BENCH_STAMP)
+	BENCH_VENV_PYTHON=$(CURDIR)/$(BENCH_PY) $(PY) benchmarks/run.py
 
 clean:
 	rm -rf .venv build
