@@ -1,0 +1,1 @@
+"""Policy runtime on a real or simulated TurtleBot 4: observation from its topics, hardware protection layer."""
