@@ -6,6 +6,9 @@
   <description>Stop/Random/Come/Leave/Deploy behaviours, selection and beacon control, command schema, demonstration scripts and the behaviours node</description>
   <maintainer email="swarmgail@example.org">SwarmGAIL developers</maintainer>
   <license>MIT</license>
+  <exec_depend>swarm_sim_node</exec_depend>
+  <exec_depend>feature_aggregator</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

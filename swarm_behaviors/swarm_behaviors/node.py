@@ -1,0 +1,207 @@
+"""The behaviours node: selection and beacon control of the swarm over the robot topics.
+
+Run: ``python -m swarm_behaviors.node --ros-args -p robots:=3 -p arena_file:=... -p use_sim_time:=true``.
+
+Subscribes ``/swarm/command`` and ``/swarm/beacons`` (std_msgs/String, JSON, schema in
+:mod:`swarm_behaviors.commands`), every robot's pose (``pose_topic``,
+geometry_msgs/PoseStamped, default ``/vicon/robot_{i}/robot_{i}``) and bumper
+(``bumper_topic``, std_msgs/Bool, default ``/robot_{i}/bumper``); nothing else, so it
+drives real robots as it drives the simulator. Every ``1 / rate`` seconds it runs
+:meth:`SwarmBehaviors.act` on the latest poses and the bumper contacts received since
+the previous step, and publishes each robot's command on ``cmd_vel_topic``
+(geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stamped``). Until every robot
+has reported a pose it commands everyone to stand still; a robot whose pose is older
+than ``pose_timeout`` seconds is commanded to stand still (with a warning).
+
+Every command and beacon set is answered on ``/swarm/command_status`` (std_msgs/String):
+``{"status": "accepted" | "rejected", "kind": "command" | "beacons", "id": ...,
+"reason": "field: problem"}`` (``id`` is the command's, when it could be read). No
+message, however malformed, stops the node.
+
+Service ``~/reset`` (std_srvs/Trigger): every robot back to stop, the arena's beacons
+restored, random draws re-seeded from ``seed``.
+
+Parameters (``ros2_ws/config/swarm_behaviors.yaml``): ``robots``, ``arena_file`` ("" =
+the empty 4 m x 4 m arena), ``seed``, ``rate`` (Hz), ``pose_timeout`` (s),
+``pose_topic``, ``bumper_topic``, ``cmd_vel_topic``, ``cmd_vel_stamped``, ``reliable``.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+import traceback
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
+
+from swarm_behaviors.commands import MAX_ID_LENGTH, CommandError, decode, parse_beacons, parse_command
+from swarm_behaviors.controller import SwarmBehaviors
+from swarm_sim_node import topics
+from swarm_sim_node.arena import Arena, load_arena
+from swarm_sim_node.ros_messages import quaternion_to_yaw
+from swarm_sim_node.spin import run_node
+
+NODE_NAME = "swarm_behaviors"
+READ_ONLY = ParameterDescriptor(read_only=True)
+WARN_PERIOD = 5.0
+"""Wall seconds between repeated warnings about the same robot."""
+
+
+class SwarmBehaviorsNode(Node):
+    """Runs :class:`SwarmBehaviors` (one env) on topic data; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        p = {name: self.declare_parameter(name, default, READ_ONLY).value for name, default in (
+            ("robots", 3), ("arena_file", ""), ("seed", 0), ("rate", 10.0), ("pose_timeout", 1.0),
+            ("pose_topic", topics.POSE), ("bumper_topic", topics.BUMPER), ("cmd_vel_topic", topics.CMD_VEL),
+            ("cmd_vel_stamped", False), ("reliable", True))}
+        n = p["robots"]
+        if not 1 <= n <= 1000:
+            raise ValueError(f"robots must be in [1, 1000], got {n}")
+        if not (math.isfinite(p["rate"]) and p["rate"] > 0 and p["pose_timeout"] > 0):
+            raise ValueError(f"rate and pose_timeout must be positive, got {p['rate']}, {p['pose_timeout']}")
+        self.n_robots = n
+        self.arena = load_arena(p["arena_file"]) if p["arena_file"] else Arena(mission="standing_still", name="empty")
+        self._seed = p["seed"]
+        self.behaviors = SwarmBehaviors(n_envs=1, n_robots=n, arena=self.arena, seed=self._seed)
+        self._period = 1.0 / p["rate"]
+        self._pose_timeout_ns = int(p["pose_timeout"] * 1e9)
+        self._pos = np.zeros((1, n, 2))
+        self._theta = np.zeros((1, n))
+        self._pose_ns = np.full(n, -1, dtype=np.int64)
+        """Node-clock time (ns) each robot's pose last arrived, -1 before the first."""
+        self._bumper = np.zeros((1, n), dtype=bool)
+        self._last_act_ns: int | None = None
+        self._last_warning = np.full(n, -math.inf)
+
+        qos = QoSProfile(depth=topics.INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE if p["reliable"]
+                         else ReliabilityPolicy.BEST_EFFORT)
+        for i in range(n):
+            self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
+                                     lambda m, i=i: self._on_pose(i, m), qos)
+            self.create_subscription(Bool, topics.robot_topic(p["bumper_topic"], i),
+                                     lambda m, i=i: self._on_bumper(i, m), qos)
+        self.create_subscription(String, topics.COMMAND, self._on_command, 10)
+        self.create_subscription(String, topics.BEACONS, self._on_beacons, 10)
+        self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, 10)
+        self._stamped = p["cmd_vel_stamped"]
+        msg_type = TwistStamped if self._stamped else Twist
+        self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10)
+                          for i in range(n)]
+        self._cmd_msgs = [msg_type() for _ in range(n)]
+        if self._stamped:
+            for i, m in enumerate(self._cmd_msgs):
+                m.header.frame_id = topics.robot_topic(topics.BASE_FRAME, i)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_timer(self._period, self._on_timer)
+        self.get_logger().info(f"{n} robots, arena {p['arena_file'] or 'empty'!r}, commands at {p['rate']:g} Hz")
+
+    # ------------------------------------------------------------ inputs
+
+    def _on_pose(self, i: int, msg: PoseStamped) -> None:
+        q, x, y = msg.pose.orientation, msg.pose.position.x, msg.pose.position.y
+        yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+            self._warn(i, f"ignoring a pose with a non-finite position or orientation ({x}, {y}, yaw {yaw})")
+            return
+        self._pos[0, i] = x, y
+        self._theta[0, i] = yaw
+        self._pose_ns[i] = self.get_clock().now().nanoseconds
+
+    def _on_bumper(self, i: int, msg: Bool) -> None:
+        if msg.data:
+            self._bumper[0, i] = True
+
+    def _on_command(self, msg: String) -> None:
+        self._handle("command", msg.data)
+
+    def _on_beacons(self, msg: String) -> None:
+        self._handle("beacons", msg.data)
+
+    def _handle(self, kind: str, data: str) -> None:
+        """Parse and apply one command or beacon set; always answer on the status topic."""
+        status = {"status": "accepted", "kind": kind, "id": _command_id(data) if kind == "command" else None}
+        try:
+            if kind == "command":
+                command = parse_command(data, n_robots=self.n_robots, bounds=self.arena.bounds)
+                self.behaviors.apply(command)
+            else:
+                self.behaviors.set_beacons(parse_beacons(data, bounds=self.arena.bounds))
+        except CommandError as exc:
+            status.update(status="rejected", reason=str(exc))
+        except Exception as exc:  # a bug must cost one command, never the node
+            self.get_logger().error(f"{kind} failed: {traceback.format_exc()}")
+            status.update(status="rejected", reason=f"internal: {type(exc).__name__}: {exc}")
+        if status["status"] == "rejected":
+            self.get_logger().warning(f"rejected {kind}: {status['reason']}")
+        self._status_pub.publish(String(data=json.dumps(status)))
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.behaviors.reset(seed=self._seed)
+        self._bumper[...] = False
+        self._last_act_ns = None
+        response.success, response.message = True, "every robot stopped, arena beacons restored"
+        return response
+
+    # ------------------------------------------------------------ acting
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        n = self.n_robots
+        if (self._pose_ns < 0).any():
+            cmd = np.zeros((1, n, 2))
+        else:
+            dt = self._period if self._last_act_ns is None else (now - self._last_act_ns) / 1e9
+            if not dt > 0:
+                return
+            self._last_act_ns = now
+            bumper = self._bumper.copy()
+            self._bumper[...] = False
+            cmd = self.behaviors.act(pos=self._pos, theta=self._theta, bumper=bumper, dt=dt)
+            stale = now - self._pose_ns > self._pose_timeout_ns
+            if stale.any():
+                cmd[0, stale] = 0.0
+                for i in np.flatnonzero(stale):
+                    self._warn(i, f"no pose for {(now - self._pose_ns[i]) / 1e9:.1f} s: commanded to stand still")
+        self._publish(cmd[0], now)
+
+    def _publish(self, cmd: np.ndarray, now_ns: int) -> None:
+        v, w = cmd[:, 0].tolist(), cmd[:, 1].tolist()
+        sec, nanosec = divmod(now_ns, 1_000_000_000)
+        for i, (msg, pub) in enumerate(zip(self._cmd_msgs, self._cmd_pubs)):
+            twist = msg.twist if self._stamped else msg
+            if self._stamped:
+                msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+            twist.linear.x, twist.angular.z = v[i], w[i]
+            pub.publish(msg)
+
+    def _warn(self, i: int, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last_warning[i] >= WARN_PERIOD:
+            self._last_warning[i] = now
+            self.get_logger().warning(f"robot_{i}: {text}")
+
+
+def _command_id(data: str):
+    """The ``id`` of a command's JSON text if it is a short string, else None (never raises)."""
+    try:
+        value = decode(data).get("id")
+    except Exception:
+        return None
+    return value if isinstance(value, str) and len(value) <= MAX_ID_LENGTH else None
+
+
+def main(args=None) -> int:
+    return run_node(SwarmBehaviorsNode, name=NODE_NAME, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
