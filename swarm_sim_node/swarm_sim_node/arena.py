@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from swarm_sim_node.robot_model import ARENA_HALF, BLACK, RADIUS, WHITE
+from swarm_sim_node.robot_model import ARENA_HALF, BLACK, RADIUS, V_MAX, WHITE
 
 FORMAT_VERSION = 1
 COLOR_CODES = {"white": WHITE, "black": BLACK}
@@ -108,9 +109,22 @@ class Arena:
             "beacons": [dict(b) for b in self.beacons],
         }
 
+    def spawn_points(self) -> np.ndarray:
+        """Lattice points (K, 2) of all spawn zones, minus any within a body of an earlier one.
+
+        Overlapping zones share space, so a point of a later zone that is closer than
+        ``SPAWN_SPACING`` to a kept point is dropped; any subset is a valid spawn.
+        """
+        pts = np.concatenate([spawn_lattice(z, self) for z in self.spawn_zones])
+        keep = np.ones(len(pts), dtype=bool)
+        for k in range(1, len(pts)):
+            d = pts[:k][keep[:k]] - pts[k]
+            keep[k] = not (np.hypot(d[:, 0], d[:, 1]) < SPAWN_SPACING - 1e-9).any()
+        return pts[keep]
+
     def spawn_capacity(self) -> int:
-        """How many robots fit the spawn zones on a lattice of pitch ``SPAWN_SPACING``."""
-        return sum(len(spawn_lattice(z, self)) for z in self.spawn_zones)
+        """How many robots fit the spawn zones: the number of :meth:`spawn_points`."""
+        return len(self.spawn_points())
 
     def check_capacity(self, n_robots: int) -> None:
         """Raise :class:`ArenaError` if the spawn zones cannot hold ``n_robots`` robots."""
@@ -166,26 +180,41 @@ def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nda
 
 # ---------------------------------------------------------------- validation
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_finite(v: Any) -> bool:
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
 def _point(value: Any, path: str) -> tuple[float, float]:
-    if (not isinstance(value, (list, tuple)) or len(value) != 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+    if not isinstance(value, (list, tuple)) or len(value) != 2 or not all(_is_number(v) for v in value):
         raise ArenaError(path, f"must be a pair of numbers [x, y], got {value!r}")
-    if not all(math.isfinite(v) for v in value):
+    if not all(_is_finite(v) for v in value):
         raise ArenaError(path, f"must be finite, got {value!r}")
     return float(value[0]), float(value[1])
 
 
 def _number(value: Any, path: str, *, positive: bool = False) -> float:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+    if not _is_number(value) or not _is_finite(value):
         raise ArenaError(path, f"must be a finite number, got {value!r}")
     if positive and value <= 0:
         raise ArenaError(path, f"must be positive, got {value!r}")
     return float(value)
 
 
+def _within(point: tuple[float, float], bounds: tuple[float, float, float, float], path: str) -> None:
+    if not (bounds[0] <= point[0] <= bounds[2] and bounds[1] <= point[1] <= bounds[3]):
+        raise ArenaError(path, f"lies outside the arena bounds {list(bounds)}")
+
+
 def _keys(obj: Any, path: str, required: set[str], optional: set[str] = frozenset()) -> dict:
     if not isinstance(obj, dict):
-        raise ArenaError(path, f"must be an object, got {type(obj).__name__}")
+        raise ArenaError(path or "arena", f"must be an object, got {type(obj).__name__}")
     unknown = set(obj) - required - set(optional)
     if unknown:
         raise ArenaError(f"{path}.{sorted(unknown)[0]}" if path else sorted(unknown)[0], "unknown key")
@@ -229,16 +258,17 @@ def _inside(shape: Shape, bounds: tuple[float, float, float, float], path: str) 
 def parse_arena(data: Any) -> Arena:
     """Validate a decoded arena dict and build an :class:`Arena`."""
     _keys(data, "", {"version", "mission"}, {"name", "bounds", "walls", "patches", "spawn_zones", "beacons"})
-    if data["version"] != FORMAT_VERSION:
+    if isinstance(data["version"], bool) or data["version"] != FORMAT_VERSION:
         raise ArenaError("version", f"unsupported version {data['version']!r} (this reader knows {FORMAT_VERSION})")
     if not isinstance(data["mission"], str) or not data["mission"]:
         raise ArenaError("mission", f"must be a non-empty string, got {data['mission']!r}")
     name = data.get("name", "")
     if not isinstance(name, str):
         raise ArenaError("name", "must be a string")
-    bounds = tuple(data.get("bounds", [-ARENA_HALF, -ARENA_HALF, ARENA_HALF, ARENA_HALF]))
-    if len(bounds) != 4 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in bounds):
-        raise ArenaError("bounds", f"must be [xmin, ymin, xmax, ymax], got {data.get('bounds')!r}")
+    bounds = data.get("bounds", [-ARENA_HALF, -ARENA_HALF, ARENA_HALF, ARENA_HALF])
+    if (not isinstance(bounds, (list, tuple)) or len(bounds) != 4
+            or not all(_is_number(v) and _is_finite(v) for v in bounds)):
+        raise ArenaError("bounds", f"must be [xmin, ymin, xmax, ymax] (finite numbers), got {bounds!r}")
     if bounds[2] - bounds[0] <= 2 * RADIUS or bounds[3] - bounds[1] <= 2 * RADIUS:
         raise ArenaError("bounds", f"must be larger than a robot, got {list(bounds)}")
     bounds = tuple(float(v) for v in bounds)
@@ -250,9 +280,8 @@ def parse_arena(data: Any) -> Arena:
         wall = Wall(_point(w["start"], f"{path}.start"), _point(w["end"], f"{path}.end"))
         if wall.start == wall.end:
             raise ArenaError(path, "has zero length")
-        for key, (x, y) in (("start", wall.start), ("end", wall.end)):
-            if not (bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]):
-                raise ArenaError(f"{path}.{key}", "lies outside the arena bounds")
+        _within(wall.start, bounds, f"{path}.start")
+        _within(wall.end, bounds, f"{path}.end")
         walls.append(wall)
 
     patches = []
@@ -260,7 +289,7 @@ def parse_arena(data: Any) -> Arena:
         path = f"patches[{i}]"
         if isinstance(p, dict) and "color" not in p:
             raise ArenaError(f"{path}.color", "missing")
-        if isinstance(p, dict) and p["color"] not in COLOR_CODES:
+        if isinstance(p, dict) and not (isinstance(p["color"], str) and p["color"] in COLOR_CODES):
             raise ArenaError(f"{path}.color", f"must be one of {sorted(COLOR_CODES)}, got {p['color']!r}")
         shape = _shape(p, path, {"color"})
         patch = Patch(**shape, color=p["color"])
@@ -279,13 +308,18 @@ def parse_arena(data: Any) -> Arena:
     beacons = []
     for i, b in enumerate(_list(data, "beacons")):
         path = f"beacons[{i}]"
-        _keys(b, path, {"center", "radius", "behavior"}, {"target", "id"})
-        _point(b["center"], f"{path}.center")
+        _keys(b, path, {"center", "radius", "behavior"}, {"target", "id", "max_speed"})
+        _within(_point(b["center"], f"{path}.center"), bounds, f"{path}.center")
         _number(b["radius"], f"{path}.radius", positive=True)
-        if not isinstance(b["behavior"], str):
-            raise ArenaError(f"{path}.behavior", "must be a string")
-        if "target" in b:
-            _point(b["target"], f"{path}.target")
+        if not isinstance(b["behavior"], str) or not b["behavior"]:
+            raise ArenaError(f"{path}.behavior", f"must be a non-empty string, got {b['behavior']!r}")
+        # optional keys may be null, as in the /swarm/beacons schema
+        if b.get("target") is not None:
+            _within(_point(b["target"], f"{path}.target"), bounds, f"{path}.target")
+        if b.get("id") is not None and not isinstance(b["id"], str):
+            raise ArenaError(f"{path}.id", f"must be a string, got {b['id']!r}")
+        if b.get("max_speed") is not None and _number(b["max_speed"], f"{path}.max_speed", positive=True) > V_MAX:
+            raise ArenaError(f"{path}.max_speed", f"must be at most {V_MAX} m/s, got {b['max_speed']!r}")
         beacons.append(dict(b))
 
     arena = Arena(mission=data["mission"], bounds=bounds, walls=tuple(walls), patches=tuple(patches),
@@ -300,9 +334,11 @@ def load_arena(path: str | Path, n_robots: int | None = None) -> Arena:
     """Read and validate an arena JSON file; with ``n_robots``, also check the spawn capacity."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ArenaError("file", f"cannot read {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise ArenaError("file", f"{path} is not UTF-8 text") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -313,9 +349,19 @@ def load_arena(path: str | Path, n_robots: int | None = None) -> Arena:
     return arena
 
 
+_NUMBER_LIST = re.compile(r"\[\n\s*(-?[0-9][0-9.eE+-]*(?:,\n\s*-?[0-9][0-9.eE+-]*)*)\n\s*\]")
+"""A list of numbers as ``json.dumps(indent=...)`` lays it out (JSON strings hold no raw newline)."""
+
+
+def arena_to_json(arena: Arena) -> str:
+    """``arena`` as JSON text: indented, stable key order, each point or size on one line."""
+    text = json.dumps(arena.to_dict(), indent=2)
+    return _NUMBER_LIST.sub(lambda m: "[" + ", ".join(v.strip() for v in m.group(1).split(",")) + "]", text) + "\n"
+
+
 def save_arena(arena: Arena, path: str | Path) -> None:
-    """Write ``arena`` as JSON (indented, stable key order)."""
-    Path(path).write_text(json.dumps(arena.to_dict(), indent=2) + "\n")
+    """Write ``arena`` as JSON (:func:`arena_to_json`)."""
+    Path(path).write_text(arena_to_json(arena))
 
 
 def arena_from_json(text: str) -> Arena:

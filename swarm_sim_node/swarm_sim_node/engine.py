@@ -4,26 +4,32 @@ Every public array is batched over environments first: positions ``(envs, robots
 in metres, headings ``(envs, robots)`` in radians, commands ``(envs, robots, 2)`` as
 (v m/s, w rad/s). Internally the state is stored robots-first with environments as
 the contiguous last axis (``x`` is (N, E), pairwise arrays (N, N, E)), which keeps
-every numpy operation a contiguous SIMD loop; the public attributes are views. One :class:`SwarmSim` holds ``n_envs`` independent copies of one
-arena with ``n_robots`` robots each; all copies share the simulated clock.
+every numpy operation a contiguous SIMD loop; the public attributes are views. One
+:class:`SwarmSim` holds ``n_envs`` independent copies of one arena with ``n_robots``
+robots each; all copies share the simulated clock.
 
 Physics: each ``physics_step`` integrates the held command for ``physics_dt`` seconds
-(semi-implicit Euler: turn, then drive along the new heading), then projects bodies out of the outer walls, interior wall
-segments and each other. If an environment still has an overlap after the
-projection iterations, its robots keep their previous (valid) positions for that
-step, so bodies never overlap and never cross a wall. A robot whose proposed move
-penetrated anything gets its bumper latched until the next reading.
+(semi-implicit Euler: turn, then drive along the new heading), then projects bodies out
+of the outer walls, interior wall segments and each other. Robots still overlapping, or
+having crossed a wall, after the projection iterations keep their previous (valid)
+positions for that step (and so does any robot that would then overlap them; after a
+few rounds, the whole env), so bodies never overlap and never cross a wall. A robot
+whose proposed move penetrated anything gets its bumper latched until the next reading.
+Results do not depend on the batch size: env 0 of a 300-env batch is bit-identical to
+a 1-env run from the same state.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena, spawn_lattice, spawn_ok
+from swarm_sim_node.arena import Arena, spawn_ok
 from swarm_sim_node.robot_model import (
     BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, RADIUS, SECTOR_WIDTH, V_MAX, W_MAX, WHITE, clamp_action,
 )
 
 PROJECTION_ITERATIONS = 4
+REVERT_ROUNDS = 3
+"""Rounds of sending invalid robots back before a whole env keeps its previous positions."""
 OVERLAP_TOLERANCE = 1e-9
 """Penetration (m) below which bodies count as touching, not overlapping."""
 TWO_PI = 2.0 * np.pi
@@ -53,10 +59,16 @@ class SwarmSim:
                  control_period: float = 1.0, seed: int | None = None, v_max: float = V_MAX):
         if n_envs < 1 or n_robots < 1:
             raise ValueError(f"n_envs and n_robots must be >= 1, got {n_envs}, {n_robots}")
-        if physics_dt <= 0 or control_period < physics_dt:
+        if not physics_dt > 0 or not control_period >= physics_dt:
             raise ValueError(f"need 0 < physics_dt <= control_period, got {physics_dt}, {control_period}")
+        if not v_max > 0:
+            raise ValueError(f"v_max must be positive, got {v_max}")
+        if min(v_max, V_MAX) * physics_dt >= 2 * RADIUS:
+            raise ValueError(f"physics_dt {physics_dt} s is too long: a robot would move a body diameter "
+                             f"({2 * RADIUS} m) in one step and could tunnel through walls and robots")
         arena.check_capacity(n_robots)
         self.arena = arena
+        self._spawn_points = arena.spawn_points()
         self.n_envs, self.n_robots = n_envs, n_robots
         self.physics_dt = float(physics_dt)
         self.control_period = float(control_period)
@@ -120,7 +132,7 @@ class SwarmSim:
         """Respawn robots (all envs, or those where ``env_mask`` (E,) is true), commands zeroed."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        envs = np.arange(self.n_envs) if env_mask is None else np.flatnonzero(env_mask)
+        envs = np.arange(self.n_envs) if env_mask is None else self._env_indices(env_mask)
         pos, theta = self.spawn(len(envs))
         self._xy[:, :, envs] = pos.transpose(2, 1, 0)
         self._set_theta(envs, theta.T)
@@ -130,6 +142,17 @@ class SwarmSim:
         self._pairs = None
         if env_mask is None:
             self.time = 0.0
+
+    def _env_indices(self, env_mask) -> np.ndarray:
+        """Env indices from an (E,) bool mask or a sequence of indices."""
+        m = np.asarray(env_mask)
+        if m.dtype == bool:
+            if m.shape != (self.n_envs,):
+                raise ValueError(f"bool env_mask must be shaped ({self.n_envs},), got {m.shape}")
+            return np.flatnonzero(m)
+        if m.size and (not np.issubdtype(m.dtype, np.integer) or m.min() < -self.n_envs or m.max() >= self.n_envs):
+            raise ValueError(f"env_mask must be an ({self.n_envs},) bool mask or env indices, got {env_mask!r}")
+        return np.unique(m.astype(np.int64).reshape(-1) % self.n_envs)
 
     def _set_theta(self, envs, theta: np.ndarray) -> None:
         self._theta[:, envs] = theta
@@ -164,16 +187,27 @@ class SwarmSim:
             failed |= ~ok.any(1)
             pos[:, i] = cand[np.arange(n_envs), first]
         if failed.any():
-            lattice = np.concatenate([spawn_lattice(z, self.arena) for z in zones])
+            lattice = self._spawn_points
             for e in np.flatnonzero(failed):
                 pos[e] = lattice[rng.permutation(len(lattice))[:n]]
         theta = rng.uniform(-np.pi, np.pi, size=(n_envs, n))
         return pos, theta
 
     def set_state(self, pos: np.ndarray, theta: np.ndarray) -> None:
-        """Place robots by hand: ``pos`` (E,N,2) m, ``theta`` (E,N) rad. For tests and replays."""
-        self._xy[...] = np.asarray(pos, dtype=float).transpose(2, 1, 0)
-        self._set_theta(slice(None), np.asarray(theta, dtype=float).T)
+        """Place robots by hand: ``pos`` (E,N,2) m, ``theta`` (E,N) rad. For tests and replays.
+
+        No overlap check: the next physics step resolves overlaps it can (a robot it cannot
+        free keeps the given position). The achieved speed becomes 0; the bumper latch is kept.
+        """
+        pos, theta = np.asarray(pos, dtype=float), np.asarray(theta, dtype=float)
+        e, n = self.n_envs, self.n_robots
+        if pos.shape != (e, n, 2) or theta.shape != (e, n):
+            raise ValueError(f"set_state needs pos ({e}, {n}, 2) and theta ({e}, {n}), got {pos.shape}, {theta.shape}")
+        if not (np.isfinite(pos).all() and np.isfinite(theta).all()):
+            raise ValueError("set_state: positions and headings must be finite")
+        self._xy[...] = pos.transpose(2, 1, 0)
+        self._set_theta(slice(None), theta.T)
+        self._speed = np.zeros((n, e))
         self._pairs = None
 
     def set_command(self, cmd: np.ndarray) -> None:
@@ -226,18 +260,19 @@ class SwarmSim:
         """Project proposed positions (N,E) out of walls and each other; returns x, y, contact (N,E).
 
         One pass over all envs finds those with a contact; only those are iterated.
-        Environments that still overlap after the iterations keep ``old`` positions.
+        Robots still invalid after the iterations go back to ``old`` (see :meth:`_keep_valid`).
         """
         self._pairs = None
-        x, y, contact = self._project(x, y)
+        x, y, contact, on_wall = self._project(x, y)
         if self.n_robots > 1:
             dx, dy, d2 = self._pairwise(x, y)
             touching = d2 < (2 * RADIUS - OVERLAP_TOLERANCE) ** 2
             busy = touching.any(0).any(0) if touching.any() else None
         else:
             busy = None
-        if self._walls_a.size and contact.any():
-            busy = contact.any(0) if busy is None else busy | contact.any(0)
+        # a clamp into the outer bounds alone leaves a valid position; an interior wall may not
+        if on_wall is not None and on_wall.any():
+            busy = on_wall.any(0) if busy is None else busy | on_wall.any(0)
         if busy is None:
             if self.n_robots > 1:
                 self._pairs = (dx, dy, d2)
@@ -248,13 +283,11 @@ class SwarmSim:
         for _ in range(PROJECTION_ITERATIONS):
             sx, sy, pushed = self._push_apart(sx, sy)
             sc |= pushed
-            sx, sy, hit = self._project(sx, sy)
+            sx, sy, hit, _ = self._project(sx, sy)
             sc |= hit
             if not (pushed.any() or hit.any()):
                 break
-        bad = self._invalid(sx, sy)
-        sx = np.where(bad, np.take(old[0], envs, axis=1), sx)
-        sy = np.where(bad, np.take(old[1], envs, axis=1), sy)
+        sx, sy = self._keep_valid(sx, sy, np.take(old[0], envs, axis=1), np.take(old[1], envs, axis=1))
         x, y = x.copy(), y.copy()
         x[:, envs], y[:, envs], contact[:, envs] = sx, sy, sc
         if self.n_robots > 1:
@@ -264,16 +297,21 @@ class SwarmSim:
         return x, y, contact
 
     def _project(self, x: np.ndarray, y: np.ndarray):
-        """Clamp (N,E) positions into the arena and push them off interior walls; returns x, y, contact."""
+        """Clamp (N,E) positions into the arena and push them off interior walls.
+
+        Returns x, y, contact (N,E) and the mask (N,E) of robots that met an interior wall
+        (None in an arena without walls).
+        """
         lo, hi = self._lo, self._hi
         xc = np.minimum(np.maximum(x, lo[0]), hi[0])
         yc = np.minimum(np.maximum(y, lo[1]), hi[1])
         hit = (xc != x) | (yc != y)
+        wall_hit = None
         if self._walls_a.size:
             px, py, wall_hit = self._wall_push(xc, yc)
             xc, yc = np.minimum(np.maximum(xc + px, lo[0]), hi[0]), np.minimum(np.maximum(yc + py, lo[1]), hi[1])
             hit |= wall_hit
-        return xc, yc, hit
+        return xc, yc, hit, wall_hit
 
     def _push_apart(self, x: np.ndarray, y: np.ndarray):
         """Move overlapping robot pairs (N,E) apart symmetrically; returns x, y and the robots moved."""
@@ -287,9 +325,12 @@ class SwarmSim:
         amount[coincident] = 0.0
         # coincident centres: the lower index moves +x, the higher -x
         order = np.sign(np.arange(self.n_robots)[None, :] - np.arange(self.n_robots)[:, None])[:, :, None]
-        x = x + (amount * dx).sum(1) - (coincident * order * RADIUS).sum(1)
-        y = y + (amount * dy).sum(1)
-        return x, y, touching.any(1)
+        # amount is symmetric and dx antisymmetric, so summing over the first axis (j, i) with
+        # the sign flipped is the same push; numpy adds along it in order for any number of
+        # envs, while a sum over the middle axis turns pairwise (reordered) when E == 1
+        x = x - (amount * dx).sum(0) + (coincident * order * RADIUS).sum(0)
+        y = y - (amount * dy).sum(0)
+        return x, y, touching.any(0)
 
     def _wall_push(self, x: np.ndarray, y: np.ndarray):
         """Push-out (N,E) x and y from interior wall segments, and the mask (N,E) of robots touching one."""
@@ -297,7 +338,7 @@ class SwarmSim:
         hit = np.zeros(x.shape, dtype=bool)
         for (ax, ay), (bx, by), l2 in zip(self._walls_a, self._walls_ab, self._walls_len2):
             rx, ry = x - ax, y - ay
-            t = np.clip((rx * bx + ry * by) / l2, 0.0, 1.0)
+            t = np.minimum(np.maximum((rx * bx + ry * by) * (1.0 / l2), 0.0), 1.0)
             dx, dy = rx - t * bx, ry - t * by
             dist = np.sqrt(dx * dx + dy * dy)
             touching = dist < RADIUS - OVERLAP_TOLERANCE
@@ -308,16 +349,45 @@ class SwarmSim:
                 hit |= touching
         return px, py, hit
 
-    def _invalid(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Mask (E,) of envs (columns of x, y (N,E)) whose bodies overlap or leave the arena."""
-        eps = 1e-12
-        bad = ((x < self._lo[0] - eps) | (x > self._hi[0] + eps) | (y < self._lo[1] - eps) | (y > self._hi[1] + eps)).any(0)
-        if self.n_robots > 1:
-            bad |= (self._pairwise(x, y)[2] < (2 * RADIUS - 2 * OVERLAP_TOLERANCE) ** 2).any(0).any(0)
+    def _keep_valid(self, x: np.ndarray, y: np.ndarray, ox: np.ndarray, oy: np.ndarray):
+        """Send robots (N,E) that are still invalid back to their previous positions ``ox, oy``.
+
+        ``x, y`` come out of :meth:`_project`, so they are inside the bounds. A reverted robot
+        can overlap a neighbour that moved into its old place, so the overlap test repeats for
+        ``REVERT_ROUNDS``; an env still invalid after them keeps all of its old positions.
+        Only the robots involved stop; the rest of the env moves on.
+        """
+        bad = self._overlapping(x, y) | self._wall_violations(x, y, ox, oy)
+        for _ in range(REVERT_ROUNDS):
+            if not bad.any():
+                return x, y
+            x, y = np.where(bad, ox, x), np.where(bad, oy, y)
+            # kept robots passed the wall test and reverted ones are back at valid positions,
+            # so only an overlap between the two can remain
+            bad = self._overlapping(x, y)
+        stuck = bad.any(0)
+        return np.where(stuck, ox, x), np.where(stuck, oy, y)
+
+    def _overlapping(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Mask (N,E) of robots whose body overlaps another one."""
+        if self.n_robots == 1:
+            return np.zeros(x.shape, dtype=bool)
+        return (self._pairwise(x, y)[2] < (2 * RADIUS - 2 * OVERLAP_TOLERANCE) ** 2).any(0)
+
+    def _wall_violations(self, x: np.ndarray, y: np.ndarray, ox: np.ndarray, oy: np.ndarray) -> np.ndarray:
+        """Mask (N,E) of robots at x, y that penetrate an interior wall or crossed one moving from ``ox, oy``."""
+        bad = np.zeros(x.shape, dtype=bool)
+        limit2 = (RADIUS - 2 * OVERLAP_TOLERANCE) ** 2
         for (ax, ay), (bx, by), l2 in zip(self._walls_a, self._walls_ab, self._walls_len2):
             rx, ry = x - ax, y - ay
-            t = np.clip((rx * bx + ry * by) / l2, 0.0, 1.0)
-            bad |= (np.hypot(rx - t * bx, ry - t * by) < RADIUS - 2 * OVERLAP_TOLERANCE).any(0)
+            t = np.minimum(np.maximum((rx * bx + ry * by) * (1.0 / l2), 0.0), 1.0)
+            dx, dy = rx - t * bx, ry - t * by
+            bad |= dx * dx + dy * dy < limit2
+            qx, qy = ox - ax, oy - ay
+            switched = (bx * ry - by * rx) * (bx * qy - by * qx) < 0  # ends on the other side of the wall's line
+            if switched.any():
+                mx, my = x - ox, y - oy  # and the wall's ends lie on either side of the move
+                bad |= switched & ((my * qx - mx * qy) * (my * (qx - bx) - mx * (qy - by)) < 0)
         return bad
 
     # ---------------------------------------------------------------- sensors
