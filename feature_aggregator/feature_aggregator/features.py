@@ -65,6 +65,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from swarm_sim_node.batch import env_mask_array
 from swarm_sim_node.robot_model import ARENA_HALF, BLACK, GRAY, WHITE
 
 BOUNDS = (-ARENA_HALF, -ARENA_HALF, ARENA_HALF, ARENA_HALF)
@@ -149,24 +150,6 @@ def grouping(positions: np.ndarray) -> np.ndarray:
 def average_speed(speeds: np.ndarray) -> np.ndarray:
     """Mean of ``|v_i|`` (m/s) over robots: ``(..., N)`` -> ``(...,)``."""
     return np.abs(np.asarray(speeds, dtype=np.float64)).mean(axis=-1)
-
-
-def env_mask_array(env_mask, n_envs: int) -> np.ndarray:
-    """Normalise ``env_mask`` to a ``(n_envs,)`` bool array.
-
-    ``None`` selects every env; a bool array of shape ``(n_envs,)`` is used as is;
-    anything else is taken as integer env indices.
-    """
-    if env_mask is None:
-        return np.ones(n_envs, dtype=bool)
-    m = np.asarray(env_mask)
-    if m.dtype == bool:
-        if m.shape != (n_envs,):
-            raise ValueError(f"bool env_mask must be shaped ({n_envs},), got {m.shape}")
-        return m
-    out = np.zeros(n_envs, dtype=bool)
-    out[m.astype(np.int64).reshape(-1)] = True
-    return out
 
 
 class SwarmFeatures:

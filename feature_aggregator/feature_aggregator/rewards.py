@@ -38,7 +38,9 @@ import numpy as np
 
 from swarm_sim_node.robot_model import BLACK, RADIUS, WHITE
 
-from .features import AVERAGE_SPEED, GROUPING, env_mask_array
+from swarm_sim_node.batch import env_mask_array
+
+from .features import AVERAGE_SPEED, GROUPING
 
 MISSIONS = ("standing_still", "full_speed", "controlled_speed", "aggregation", "dispersion", "foraging")
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarm_sim_node.batch import env_mask_array
 from swarm_sim_node.arena import Arena, spawn_ok
 from swarm_sim_node.robot_model import (
     BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, RADIUS, SECTOR_WIDTH, V_MAX, W_MAX, WHITE, clamp_action,
@@ -132,7 +133,7 @@ class SwarmSim:
         """Respawn robots (all envs, or those where ``env_mask`` (E,) is true), commands zeroed."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        envs = np.arange(self.n_envs) if env_mask is None else self._env_indices(env_mask)
+        envs = np.arange(self.n_envs) if env_mask is None else np.flatnonzero(env_mask_array(env_mask, self.n_envs))
         pos, theta = self.spawn(len(envs))
         self._xy[:, :, envs] = pos.transpose(2, 1, 0)
         self._set_theta(envs, theta.T)
@@ -142,17 +143,6 @@ class SwarmSim:
         self._pairs = None
         if env_mask is None:
             self.time = 0.0
-
-    def _env_indices(self, env_mask) -> np.ndarray:
-        """Env indices from an (E,) bool mask or a sequence of indices."""
-        m = np.asarray(env_mask)
-        if m.dtype == bool:
-            if m.shape != (self.n_envs,):
-                raise ValueError(f"bool env_mask must be shaped ({self.n_envs},), got {m.shape}")
-            return np.flatnonzero(m)
-        if m.size and (not np.issubdtype(m.dtype, np.integer) or m.min() < -self.n_envs or m.max() >= self.n_envs):
-            raise ValueError(f"env_mask must be an ({self.n_envs},) bool mask or env indices, got {env_mask!r}")
-        return np.unique(m.astype(np.int64).reshape(-1) % self.n_envs)
 
     def _set_theta(self, envs, theta: np.ndarray) -> None:
         self._theta[:, envs] = theta
