@@ -1,0 +1,81 @@
+"""``swarmgail record``: record the interface topics of a running swarm into an MCAP rosbag2 bag.
+
+The session (mission, arena, robots, control period, seed) comes from the latched
+``/swarm/session`` topic that ``swarmgail sim`` publishes; ``--mission`` (with
+``--arena``, ``--seed``, ``--robots``) describes a system that does not publish it
+and also makes the recorder refuse a running system of another mission.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from swarmgail import ARENA_DIR
+from swarmgail.bags.errors import BagError
+from swarmgail.bags.session import Session, read_arena_file
+
+DEFAULT_ROBOTS = 3
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", required=True, type=Path, help="bag directory to create, e.g. bags/my_demo")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop after this many seconds of the bag's clock (default: until Ctrl-C)")
+    parser.add_argument("--robots", type=int, default=None,
+                        help=f"number of robots when the system publishes no session (default {DEFAULT_ROBOTS})")
+    parser.add_argument("--mission", default=None, help="mission of a system that publishes no /swarm/session; "
+                        "also refuses a running system of another mission")
+    parser.add_argument("--arena", type=Path, default=None, help="arena file (default: the mission's)")
+    parser.add_argument("--seed", type=int, default=None, help="seed of the recorded run, if known")
+    parser.add_argument("--control-period", type=float, default=1.0, help="control period in seconds (default 1)")
+    parser.add_argument("--scan", action="store_true", help="also record /robot_i/scan (large)")
+    parser.add_argument("--clock", choices=("auto", "sim", "wall"), default="auto",
+                        help="time base: sim (/clock), wall, or auto (sim when /clock is published)")
+    parser.add_argument("--session-timeout", type=float, default=5.0,
+                        help="seconds to wait for /swarm/session (default 5)")
+
+
+def fallback_session(args: argparse.Namespace) -> Session | None:
+    """The session described by the command line, or None without ``--mission``."""
+    if args.mission is None:
+        return None
+    arena_path = args.arena or ARENA_DIR / f"{args.mission}.json"
+    arena = read_arena_file(arena_path)
+    if arena.get("mission") != args.mission:
+        raise BagError(f"arena {arena_path} is for mission {arena.get('mission')!r}, not {args.mission!r}")
+    return Session(mission=args.mission, arena=arena, n_robots=args.robots or DEFAULT_ROBOTS,
+                   control_period=args.control_period, seed=args.seed, clock="sim", source="record",
+                   duration=args.duration)
+
+
+def run(args: argparse.Namespace) -> int:
+    import rclpy
+
+    from swarmgail.bags.recorder_node import BagRecorder, spin_recorder
+
+    try:
+        if args.out.exists():
+            raise BagError(f"{args.out} exists already; choose another --out or remove it")
+        if args.duration is not None and args.duration <= 0:
+            raise BagError(f"--duration must be positive, got {args.duration}")
+        if args.robots is not None and args.robots < 1:
+            raise BagError(f"--robots must be >= 1, got {args.robots}")
+        fallback = fallback_session(args)
+        rclpy.init()
+        try:
+            recorder = BagRecorder(out=args.out, fallback_session=fallback, expect_mission=args.mission,
+                                   clock=args.clock, duration=args.duration, scan=args.scan, n_robots=args.robots,
+                                   session_timeout=args.session_timeout)
+            print(f"waiting for the session and topics; recording into {args.out} (Ctrl-C stops)", flush=True)
+            info = spin_recorder(recorder)
+            recorder.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+    except BagError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    seconds = info["duration"]["nanoseconds"] * 1e-9
+    skipped = f"; not recorded: {', '.join(sorted(recorder.skipped))}" if recorder.skipped else ""
+    print(f"wrote {args.out}: {info['message_count']} messages over {seconds:.1f} s{skipped}")
+    return 0

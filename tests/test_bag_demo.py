@@ -1,0 +1,112 @@
+"""``swarmgail demo`` end to end: the real nodes over DDS, recorded, then replayed both ways.
+
+The recorded-topic path is checked against what the nodes published: the lidar
+rebuilt from the poses with the engine's sensor code against the simulator's own
+``/robot_i/scan`` (recorded with ``--scan``), the features and rewards recomputed by
+the feature core from the rebuilt positions, speeds and colours against the
+aggregator's ``/swarm/features`` and ``/swarm/reward``. The re-execution path must
+equal the mission script run in-process with the bag's seed, bit for bit.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from feature_aggregator.features import SwarmFeatures
+from feature_aggregator.rewards import MissionReward
+from swarm_behaviors.missions import demo_script
+from swarm_behaviors.rollout import rollout_script
+from swarm_sim_node.robot_model import OBS_LABELS
+from swarm_sim_node.scan import sectors_from_scan
+from swarmgail.bags import topics as T
+from swarmgail.bags.reader import read_bag
+from swarmgail.bags.trajectories import bag_rollout, bag_script, episode_start_ns, recorded_rollout
+
+pytestmark = pytest.mark.ros
+LIDAR = slice(OBS_LABELS.index("lidar_front_left"), OBS_LABELS.index("lidar_front_right") + 1)
+COLOR = slice(OBS_LABELS.index("ground_gray"), OBS_LABELS.index("ground_black") + 1)
+DURATION = 10.0
+
+
+@pytest.fixture(scope="module")
+def foraging_bag(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo") / "foraging"
+    result = subprocess.run([sys.executable, "-m", "swarmgail.cli", "demo", "--mission", "foraging", "--out", str(out),
+                             "--seed", "4", "--duration", str(DURATION), "--scan", "--rate-factor", "4"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "wrote" in result.stdout
+    return out
+
+
+def test_demo_bag_is_complete_and_self_describing(foraging_bag):
+    bag = read_bag(foraging_bag)
+    assert bag.complete, bag.problems
+    s = bag.session
+    assert (s.mission, s.n_robots, s.seed, s.source, s.duration) == ("foraging", 3, 4, "demo", DURATION)
+    assert bag.messages[0].topic == T.SESSION
+    assert s.extra["script"] == demo_script("foraging").to_dict()
+    assert all(bag.counts()[t] > 0 for t in T.required_topics(3))
+    assert bag.counts()[T.robot_topic(0, "scan")] > 0
+
+
+def test_re_execution_equals_the_script_in_process(foraging_bag):
+    bag = read_bag(foraging_bag)
+    script, dropped = bag_script(bag)
+    assert dropped == 0
+    assert [(e.time, e.command, e.beacons) for e in script.events] == \
+        [(e.time, e.command, e.beacons) for e in demo_script("foraging").events]
+    direct = rollout_script(demo_script("foraging"), arena=bag.session.arena_object(), n_envs=3, n_robots=3,
+                            seeds=4, duration=DURATION)
+    again = bag_rollout(bag, n_rollouts=3)
+    for name in ("obs", "features", "acts", "rewards", "pos", "theta"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(direct, name), err_msg=name)
+
+
+def test_recorded_topics_match_what_the_nodes_published(foraging_bag):
+    bag = read_bag(foraging_bag)
+    rec = recorded_rollout(bag)
+    steps = int(DURATION)
+    assert rec.obs.shape == (steps + 1, 1, 3, 10) and rec.acts.shape == (steps, 1, 3, 2)
+
+    # the episode starts from the seed's spawn, exactly as in-process
+    direct = rollout_script(demo_script("foraging"), arena=bag.session.arena_object(), n_envs=1, n_robots=3,
+                            seeds=4, duration=DURATION)
+    np.testing.assert_array_equal(rec.pos[0], direct.pos[0])
+    np.testing.assert_array_equal(rec.obs[0], direct.obs[0])
+
+    # lidar rebuilt from the poses == the simulator's scan reduced to sectors, within the 1 deg beam
+    # spacing: the same distances (1 cm), in the same sectors except for a robot right on a boundary
+    t0, cp = episode_start_ns(bag), int(bag.session.control_period * 1e9)
+    same_sector = []
+    for i in range(3):
+        scans = {}
+        for m in bag.on(T.robot_topic(i, "scan")):
+            scan = m.decode()
+            scans[scan.header.stamp.sec * 10**9 + scan.header.stamp.nanosec] = scan
+        for k in range(steps + 1):
+            scan = scans[t0 + k * cp]
+            sectors = sectors_from_scan(np.array(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_max)
+            rebuilt = rec.obs[k, 0, i, LIDAR]
+            np.testing.assert_allclose(np.sort(rebuilt), np.sort(sectors), atol=0.01, err_msg=f"robot {i} step {k}")
+            same_sector.append(np.abs(rebuilt - sectors) <= 0.01)
+    assert np.mean(same_sector) >= 0.95
+
+    # the feature core on the rebuilt positions, speeds and colours == the aggregator's messages
+    features = SwarmFeatures(n_envs=1, n_robots=3, bounds=bag.session.arena_object().bounds)
+    reward = MissionReward(mission="foraging", n_envs=1, n_robots=3)
+    colors = rec.obs[:, :, :, COLOR].argmax(-1)
+    for k in range(steps + 1):
+        f = features.update(positions=rec.pos[k], speeds=rec.obs[k, :, :, 0], colors=colors[k],
+                            dt=0.0 if k == 0 else bag.session.control_period)
+        np.testing.assert_allclose(rec.features[k], f, rtol=1e-5, atol=1e-5, err_msg=f"features at step {k}")
+        r = reward.step(features=f, positions=rec.pos[k], colors=colors[k])
+        if k:
+            np.testing.assert_allclose(rec.rewards[k - 1], r, atol=1e-5)
+
+    # actions are the commands the simulator held: inside the robot's limits, and they moved the robots
+    assert (rec.acts[..., 0] >= 0).all() and (rec.acts[..., 0] <= 0.31 + 1e-9).all()
+    assert rec.acts[..., 0].mean() > 0.1
