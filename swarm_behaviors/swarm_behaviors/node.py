@@ -45,6 +45,7 @@ from swarm_behaviors.commands import MAX_ID_LENGTH, CommandError, decode, parse_
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena
+from swarm_sim_node.qos import publisher_events, subscription_events
 from swarm_sim_node.ros_messages import quaternion_to_yaw
 from swarm_sim_node.spin import run_node
 
@@ -86,16 +87,16 @@ class SwarmBehaviorsNode(Node):
                          else ReliabilityPolicy.BEST_EFFORT)
         for i in range(n):
             self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
-                                     lambda m, i=i: self._on_pose(i, m), qos)
+                                     lambda m, i=i: self._on_pose(i, m), qos, event_callbacks=subscription_events(i))
             self.create_subscription(Bool, topics.robot_topic(p["bumper_topic"], i),
-                                     lambda m, i=i: self._on_bumper(i, m), qos)
+                                     lambda m, i=i: self._on_bumper(i, m), qos, event_callbacks=subscription_events(i))
         self.create_subscription(String, topics.COMMAND, self._on_command, 10)
         self.create_subscription(String, topics.BEACONS, self._on_beacons, 10)
         self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, 10)
         self._stamped = p["cmd_vel_stamped"]
         msg_type = TwistStamped if self._stamped else Twist
-        self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10)
-                          for i in range(n)]
+        self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10,
+                                                event_callbacks=publisher_events(i)) for i in range(n)]
         self._cmd_msgs = [msg_type() for _ in range(n)]
         if self._stamped:
             for i, m in enumerate(self._cmd_msgs):

@@ -48,7 +48,8 @@ def test_a_beam_through_a_robot_centre_reads_its_surface_distance():
     assert scan[0, 270] == pytest.approx(0.5 - RADIUS, abs=1e-6)  # 270 deg ccw = right
     assert scan[1, 90] == pytest.approx(1.0 - RADIUS, abs=1e-6)  # robot 1 faces +y: robot 0 on its left
     assert np.isinf(scan[0, 90])
-    assert cast_scan(pos[:, :1], theta[:, :1]).shape == (1, 1, 360) and np.isinf(cast_scan(pos[:, :1], theta[:, :1])).all()
+    alone = cast_scan(pos[:, :1], theta[:, :1])
+    assert alone.shape == (1, 1, 360) and np.isinf(alone).all()
 
 
 def test_sectors_from_a_simulated_scan_match_the_simulator_lidar():

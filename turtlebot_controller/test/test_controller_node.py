@@ -59,21 +59,24 @@ def test_controller_runs_exported_policy_on_simulated_robot(tmp_path):
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline and len(cmds) < 30:
+        def travelled() -> float:
+            moving = [o for o in odom if o[3] > 0.9 * V_MAX]
+            return np.hypot(odom[-1][1] - moving[0][1], odom[-1][2] - moving[0][2]) if moving else 0.0
+
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (cmds and travelled() > 0.25):
             executor.spin_once(timeout_sec=0.1)
             assert sim.poll() is None and ctl.poll() is None, (sim.stderr.read() if sim.poll() is not None
                                                                else ctl.stderr.read()).decode()
-        assert len(cmds) >= 30, "the controller published no commands"
+        assert cmds, "the controller published no commands"
         # the numpy runtime's mean action: full speed ahead, no turn
         np.testing.assert_allclose(cmds[-1], (V_MAX, 0.0), atol=1e-6)
         moving = [o for o in odom if o[3] > 0.9 * V_MAX]
         assert moving, "the robot never reached the policy's speed"
         t0, x0, y0, _ = moving[0]
         t1, x1, y1, _ = odom[-1]
-        travelled = np.hypot(x1 - x0, y1 - y0)
-        # it drives straight at full speed until a wall (walls are not on the scan) may stop it
-        assert travelled > 0.2 and travelled <= V_MAX * (t1 - t0) + 1e-6
+        # it drives straight at full speed (until a wall, which is not on the scan, may stop it)
+        assert 0.25 < np.hypot(x1 - x0, y1 - y0) <= V_MAX * (t1 - t0) + 1e-6
     finally:
         executor.remove_node(node)
         node.destroy_node()

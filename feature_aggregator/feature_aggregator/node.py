@@ -1,0 +1,164 @@
+"""The feature aggregator node: the 23 swarm features and the mission reward from the robot topics.
+
+Run: ``python -m feature_aggregator.node --ros-args -p robots:=3 -p arena_file:=... -p use_sim_time:=true``.
+
+Subscribes, per robot i: the pose (``pose_topic``, geometry_msgs/PoseStamped, default
+``/vicon/robot_{i}/robot_{i}``, published by the simulator or the Vicon bridge), the
+odometry (``odom_topic``, nav_msgs/Odometry, default ``/robot_{i}/odom``), whose
+``twist.linear.x`` is the robot's speed (the simulator's achieved speed, a Create 3's
+wheel odometry; chosen over differentiating poses because it is the speed the
+in-process core uses, not a chord over the period), and, with
+``ground_color_source: topic``, the ground colour (``ground_color_topic``,
+std_msgs/UInt8). With ``ground_color_source: arena`` the colour is looked up from the
+arena file at the sampled pose instead: the simulator computes its colour topic the
+same way, so in simulation both give the same colours, but only the lookup is tied
+to the pose's stamp (a UInt8 has none; in ``topic`` mode a tick uses the latest
+colour received, which can lag the pose by a message at a patch border).
+
+Every ``control_period`` seconds of message-stamp time it samples the latest pose and
+odometry of each robot stamped at or before the tick
+(:class:`~feature_aggregator.sampling.StampedSampler`: the result depends on the
+stamps, not on DDS timing), updates
+:class:`~feature_aggregator.features.SwarmFeatures` and
+:class:`~feature_aggregator.rewards.MissionReward`, and publishes ``/swarm/features``
+(std_msgs/Float32MultiArray, 23 values; ``layout.dim[0].label`` is the comma-joined
+feature labels, ``size`` 23) and ``/swarm/reward`` (std_msgs/Float32). The first tick is
+the robots' initial state (``dt = 0``). A tick waits at most ``max_latency`` seconds of
+node time for a lagging stream before using the values it holds.
+
+Service ``~/reset`` (std_srvs/Trigger) starts a new episode: features, reward state and
+tick schedule start over with the next complete set of messages.
+
+Parameters (``ros2_ws/config/feature_aggregator.yaml``): ``robots``, ``arena_file``
+("" = the empty 4 m x 4 m arena), ``mission`` ("" = the arena's), ``control_period``
+(s), ``max_latency`` (s), ``pose_topic``, ``odom_topic``, ``ground_color_topic``,
+``ground_color_source`` (topic | arena), ``reliable`` (false: best-effort
+subscriptions, for drivers publishing sensor-data QoS), ``target_speed`` (m/s,
+controlled speed).
+"""
+from __future__ import annotations
+
+import array
+import sys
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float32, Float32MultiArray, MultiArrayDimension, UInt8
+from std_srvs.srv import Trigger
+
+from feature_aggregator.features import SwarmFeatures
+from feature_aggregator.rewards import MISSIONS, TARGET_SPEED, MissionReward
+from feature_aggregator.sampling import StampedSampler
+from swarm_sim_node import topics
+from swarm_sim_node.arena import Arena, load_arena
+from swarm_sim_node.engine import SwarmSim
+from swarm_sim_node.qos import subscription_events
+from swarm_sim_node.ros_messages import seconds_to_ns, stamp_to_ns
+from swarm_sim_node.spin import run_node
+
+NODE_NAME = "feature_aggregator"
+COLOR_SOURCES = ("topic", "arena")
+READ_ONLY = ParameterDescriptor(read_only=True)
+POSE, SPEED = range(2)
+"""Stream kinds; stream ``kind * robots + i`` is robot i's."""
+
+
+class FeatureAggregatorNode(Node):
+    """Publishes the swarm features and mission reward every control period; see the module docstring."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        p = {name: self.declare_parameter(name, default, READ_ONLY).value for name, default in (
+            ("robots", 3), ("arena_file", ""), ("mission", ""), ("control_period", 1.0), ("max_latency", 0.5),
+            ("pose_topic", topics.POSE), ("odom_topic", topics.ODOM), ("ground_color_topic", topics.GROUND_COLOR),
+            ("ground_color_source", "topic"), ("reliable", True), ("target_speed", TARGET_SPEED))}
+        n = p["robots"]
+        if not 1 <= n <= 1000:
+            raise ValueError(f"robots must be in [1, 1000], got {n}")
+        if not p["control_period"] > 0 or not p["max_latency"] >= 0:
+            raise ValueError(f"control_period must be > 0 and max_latency >= 0, got {p['control_period']}, "
+                             f"{p['max_latency']}")
+        if p["ground_color_source"] not in COLOR_SOURCES:
+            raise ValueError(f"ground_color_source must be one of {COLOR_SOURCES}, got {p['ground_color_source']!r}")
+        self.n_robots = n
+        arena = load_arena(p["arena_file"]) if p["arena_file"] else Arena(mission="standing_still", name="empty")
+        self.mission = p["mission"] or arena.mission
+        if self.mission not in MISSIONS:
+            raise ValueError(f"mission must be one of {MISSIONS}, got {self.mission!r}")
+        self.control_period = p["control_period"]
+        self.features = SwarmFeatures(n_envs=1, n_robots=n, bounds=arena.bounds)
+        self.reward = MissionReward(mission=self.mission, n_envs=1, n_robots=n, target_speed=p["target_speed"])
+        self._color_lookup = SwarmSim(arena, n_envs=1, n_robots=1) if p["ground_color_source"] == "arena" else None
+        self._colors = np.zeros((1, n), dtype=np.uint8)
+        self.sampler = StampedSampler(n_streams=2 * n, period_ns=seconds_to_ns(self.control_period),
+                                      latency_ns=seconds_to_ns(p["max_latency"]))
+        self._last_tick: int | None = None
+
+        qos = QoSProfile(depth=topics.INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE if p["reliable"]
+                         else ReliabilityPolicy.BEST_EFFORT)
+        for i in range(n):
+            self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
+                                     lambda m, s=POSE * n + i: self._add(s, m.header.stamp,
+                                                                         (m.pose.position.x, m.pose.position.y)), qos,
+                                     event_callbacks=subscription_events(i))
+            self.create_subscription(Odometry, topics.robot_topic(p["odom_topic"], i),
+                                     lambda m, s=SPEED * n + i: self._add(s, m.header.stamp,
+                                                                          m.twist.twist.linear.x), qos,
+                                     event_callbacks=subscription_events(i))
+        if self._color_lookup is None:
+            for i in range(n):
+                self.create_subscription(UInt8, topics.robot_topic(p["ground_color_topic"], i),
+                                         lambda m, i=i: self._colors.__setitem__((0, i), m.data), qos,
+                                         event_callbacks=subscription_events(i))
+        self._features_pub = self.create_publisher(Float32MultiArray, topics.FEATURES, 10)
+        self._reward_pub = self.create_publisher(Float32, topics.REWARD, 10)
+        self._features_msg = Float32MultiArray()
+        self._features_msg.layout.dim = [MultiArrayDimension(
+            label=",".join(self.features.labels), size=self.features.n_features, stride=self.features.n_features)]
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_timer(min(self.control_period, 0.1), self._on_timer)
+        self.get_logger().info(f"{n} robots, mission {self.mission}, every {self.control_period:g} s, "
+                               f"colour from {p['ground_color_source']}")
+
+    def _add(self, stream: int, stamp, value) -> None:
+        self.sampler.add(stream, stamp_to_ns(stamp.sec, stamp.nanosec), value)
+        if self.sampler.complete:
+            for tick_ns, values in self.sampler.take():
+                self._publish(tick_ns, values)
+
+    def _on_timer(self) -> None:
+        for tick_ns, values in self.sampler.take(self.get_clock().now().nanoseconds):
+            self._publish(tick_ns, values)
+
+    def _publish(self, tick_ns: int, values: list) -> None:
+        n = self.n_robots
+        pos = np.array(values[:n], dtype=np.float64)[None]
+        speed = np.array(values[n:2 * n], dtype=np.float64)[None]
+        colors = self._color_lookup.ground_color(pos) if self._color_lookup is not None else self._colors.copy()
+        dt = 0.0 if self._last_tick is None else (tick_ns - self._last_tick) / 1e9
+        self._last_tick = tick_ns
+        f = self.features.update(positions=pos, speeds=speed, colors=colors, dt=dt)
+        r = self.reward.step(features=f, positions=pos, colors=colors)
+        self._features_msg.data = array.array("f", f[0].astype(np.float32).tobytes())
+        self._features_pub.publish(self._features_msg)
+        self._reward_pub.publish(Float32(data=float(r[0])))
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.sampler.reset()
+        self.features.reset()
+        self.reward.reset()
+        self._last_tick = None
+        response.success, response.message = True, "features and reward restart with the next complete set of messages"
+        return response
+
+
+def main(args=None) -> int:
+    return run_node(FeatureAggregatorNode, name=NODE_NAME, args=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

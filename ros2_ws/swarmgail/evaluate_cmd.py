@@ -1,0 +1,38 @@
+"""``swarmgail evaluate RUN [RUN...]``: returns of the demonstrations, first and final policies; CSV and violins.
+
+Every policy is evaluated ``eval_episodes`` (5) times in simulation from its exported
+files (numpy runtime). Writes ``OUT/returns.csv`` and per mission
+``OUT/returns_<mission>.png`` plus ``OUT/returns.png`` (all missions), coloured by
+demonstration source like the paper's figure.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import defaultdict
+
+import numpy as np
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("runs", nargs="+", metavar="RUN", help="run directories (runs/NAME)")
+    parser.add_argument("--out", default="runs/evaluation", help="output directory (default: runs/evaluation)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gail_trainer.evaluation import evaluate_runs
+
+    try:
+        rows, paths = evaluate_runs(args.runs, args.out)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"swarmgail evaluate: {exc}", file=sys.stderr)
+        return 1
+    table = defaultdict(list)
+    for r in rows:
+        table[(r.mission, r.source, r.run, r.stage)].append(r.ret)
+    print(f"{'mission':18} {'source':9} {'stage':14} {'mean':>9} {'std':>8}  run")
+    for (mission, source, run_dir, stage), values in table.items():
+        print(f"{mission:18} {source:9} {stage:14} {np.mean(values):9.3f} {np.std(values):8.3f}  {run_dir}")
+    for p in paths:
+        print(f"wrote {p}")
+    return 0

@@ -1,0 +1,183 @@
+"""``swarmgail sim``: the simulated swarm as three ROS 2 nodes, started and watched by this process.
+
+Starts ``swarm_sim_node.node`` (simulator), ``swarm_behaviors.node`` (behaviours) and
+``feature_aggregator.node`` (features and reward), each its own process with
+parameters from ``ros2_ws/config/<node>.yaml`` (and ``config/missions/<mission>.yaml``
+when present) plus the command line, written to one ``--params-file``. Prints a live
+status line (simulated time, real-time factor, reward), publishes the latched
+``/swarm/session``, and stops every node cleanly on Ctrl-C or after ``--duration``
+wall seconds. Exits 0 after a clean stop, 1 naming the node if one exits on its own
+or does not stop cleanly, 2 on bad arguments.
+
+Unless set by the user, ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST are
+set (:mod:`swarmgail.ros_env`) for the nodes and for this process.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from swarmgail import ARENA_DIR, CONFIG_DIR, MISSION_DIR
+from swarmgail.node_params import ConfigError, node_parameters, write_params_file
+from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers
+from swarmgail.ros_env import apply_ros_defaults, describe
+
+NODES = (
+    NodeSpec("swarm_sim", "swarm_sim_node.node"),
+    NodeSpec("swarm_behaviors", "swarm_behaviors.node"),
+    NodeSpec("feature_aggregator", "feature_aggregator.node"),
+)
+DEFAULT_MISSION = "foraging"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--mission", default=None,
+                        help=f"mission (reward; arena config/arenas/<mission>.json unless --arena): default "
+                             f"the --arena file's mission, else {DEFAULT_MISSION}")
+    parser.add_argument("--robots", type=int, default=3, help="number of robots (default 3)")
+    parser.add_argument("--rate-factor", type=float, default=1.0,
+                        help="simulated seconds per wall second; 0 = as fast as possible (default 1)")
+    parser.add_argument("--seed", type=int, default=0, help="spawn and behaviour seed (default 0)")
+    parser.add_argument("--arena", type=Path, default=None, help="arena file (default: the mission's)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="stop cleanly after this many wall seconds (default: run until Ctrl-C)")
+    parser.add_argument("--status-period", type=float, default=1.0, help="wall seconds between status lines")
+    parser.add_argument("--log-dir", type=Path, default=None,
+                        help="directory for the node logs (default: a fresh temporary directory)")
+
+
+def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
+    """The mission, the arena path and the arena's JSON object; ValueError naming the bad argument."""
+    from feature_aggregator.rewards import MISSIONS
+    from swarm_sim_node.arena import ArenaError, load_arena
+
+    if not 1 <= args.robots <= 1000:
+        raise ValueError(f"--robots must be in [1, 1000], got {args.robots}")
+    if not (math.isfinite(args.rate_factor) and args.rate_factor >= 0):
+        raise ValueError(f"--rate-factor must be a finite number >= 0, got {args.rate_factor}")
+    if not 0 <= args.seed < 2 ** 32:
+        raise ValueError(f"--seed must be in [0, 2**32), got {args.seed}")
+    if args.duration is not None and not args.duration > 0:
+        raise ValueError(f"--duration must be positive, got {args.duration}")
+    if not args.status_period > 0:
+        raise ValueError(f"--status-period must be positive, got {args.status_period}")
+    if args.mission is not None and args.mission not in MISSIONS:
+        raise ValueError(f"--mission must be one of {', '.join(MISSIONS)}, got {args.mission!r}")
+    if args.arena is None:
+        mission = args.mission or DEFAULT_MISSION
+        path = ARENA_DIR / f"{mission}.json"
+    else:
+        path = args.arena
+    try:
+        arena = load_arena(path.resolve(), args.robots)
+    except ArenaError as exc:
+        hint = f" (--arena {ARENA_DIR / 'crowd.json'} holds up to 121)" if exc.field == "spawn_zones" else ""
+        raise ValueError(f"arena {path}: {exc}{hint}") from None
+    mission = args.mission or arena.mission
+    if mission not in MISSIONS:
+        raise ValueError(f"arena {path} has mission {mission!r}, which has no reward; pass --mission "
+                         f"(one of {', '.join(MISSIONS)})")
+    return mission, path.resolve(), arena.to_dict()
+
+
+def parameters(args: argparse.Namespace, arena_path: Path, mission: str) -> dict:
+    """Every node's parameters: config files, then the values this command decides."""
+    common = {"robots": args.robots, "arena_file": str(arena_path)}
+    return node_parameters([n.name for n in NODES], mission=mission, config_dir=CONFIG_DIR, mission_dir=MISSION_DIR,
+                           overrides={
+                               "swarm_sim": {**common, "seed": args.seed, "rate_factor": float(args.rate_factor)},
+                               "swarm_behaviors": {**common, "seed": args.seed, "use_sim_time": True},
+                               "feature_aggregator": {**common, "mission": mission, "use_sim_time": True},
+                           })
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        mission, arena_path, arena = check_arguments(args)
+        params = parameters(args, arena_path, mission)
+    except (ValueError, ConfigError) as exc:
+        print(f"swarmgail sim: error: {exc}", file=sys.stderr)
+        return 2
+
+    env = apply_ros_defaults(dict(os.environ))
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    own_log_dir = args.log_dir is None
+    log_dir = Path(tempfile.mkdtemp(prefix="swarmgail-sim-")) if own_log_dir else args.log_dir
+    log_dir.mkdir(parents=True, exist_ok=True)
+    params_file = write_params_file(params, log_dir / "params.yaml")
+    supervisor = Supervisor(NODES, params_file=params_file, log_dir=log_dir, env=env)
+    stop_request: list[int] = []
+    previous = install_stop_handlers(stop_request.append)
+    try:
+        supervisor.start()
+        print(f"swarmgail sim: mission {mission}, {args.robots} robots, seed {args.seed}, "
+              f"rate factor {args.rate_factor or 'unbounded'}; {describe(env)}", flush=True)
+        for proc in supervisor.processes:
+            print(f"swarmgail sim: started {proc.name} (pid {proc.pid})", flush=True)
+        print(f"swarmgail sim: node logs and parameters in {log_dir}", flush=True)
+        failed = _watch(supervisor, args, mission, arena, params, stop_request)
+    finally:
+        codes = supervisor.stop()
+        restore_handlers(previous)
+    unclean = [name for name, code in codes.items() if code != 0 and (failed is None or name != failed.name)]
+    for name in unclean:
+        print(f"swarmgail sim: node {name} did not stop cleanly ({describe_exit(codes[name])})", file=sys.stderr)
+    if failed is None and not unclean:
+        print("swarmgail sim: stopped cleanly", flush=True)
+        if own_log_dir:
+            shutil.rmtree(log_dir, ignore_errors=True)
+        return 0
+    return 1
+
+
+def _watch(supervisor: Supervisor, args: argparse.Namespace, mission: str, arena: dict, params: dict,
+           stop_request: list[int]):
+    """Spin the status node until a stop request, the duration, or a node exit (returned)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from swarmgail.bags.session import Session
+    from swarmgail.sim_status import SimStatus
+
+    session = Session(mission=mission, arena=arena, n_robots=args.robots,
+                      control_period=float(params["feature_aggregator"].get("control_period", 1.0)),
+                      physics_dt=float(params["swarm_sim"].get("physics_dt", 0.1)), seed=args.seed, clock="sim",
+                      source="sim", duration=None)
+    interactive = sys.stdout.isatty()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        status = SimStatus(session=session)
+        executor = SingleThreadedExecutor()
+        executor.add_node(status)
+        start = next_status = time.monotonic()
+        while not stop_request:
+            executor.spin_once(timeout_sec=0.05)
+            dead = supervisor.exited()
+            if dead is not None:
+                if interactive:
+                    print()
+                print(f"swarmgail sim: node {dead.name} (pid {dead.pid}) exited unexpectedly "
+                      f"({describe_exit(dead.poll())}); stopping the others", file=sys.stderr)
+                tail = dead.log_tail()
+                if tail:
+                    print(f"--- last lines of {dead.log_path}:\n{tail}", file=sys.stderr)
+                return dead
+            now = time.monotonic()
+            if now >= next_status:
+                next_status = now + args.status_period
+                print(("\r\033[K" if interactive else "") + "swarmgail sim: " + status.line(),
+                      end="" if interactive else "\n", flush=True)
+            if args.duration is not None and now - start >= args.duration:
+                break
+        if interactive:
+            print()
+        return None
+    finally:
+        rclpy.try_shutdown()

@@ -1,0 +1,74 @@
+"""The orchestrator's own node: the live status line, and the latched ``/swarm/session`` record.
+
+Subscribes ``/clock`` and ``/swarm/reward``; :meth:`SimStatus.line` is the simulated
+time, the real-time factor over the last few seconds (simulated seconds per wall
+second) and the latest reward with the running return. Publishes the session (see
+:mod:`swarmgail.bags.session`) once, latched, so a recorder started later knows what
+it records.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float32, String
+
+from swarm_sim_node import topics
+from swarmgail.bags.recorder_node import SESSION_QOS
+from swarmgail.bags.session import Session
+from swarmgail.bags.topics import SESSION
+
+RTF_WINDOW = 5.0
+"""Wall seconds over which the real-time factor is measured."""
+
+
+class SimStatus(Node):
+    """Watches the clock and the reward of a running swarm; publishes its session."""
+
+    def __init__(self, *, session: Session, **kwargs):
+        super().__init__("swarmgail_sim", **kwargs)
+        self.sim_time: float | None = None
+        """Latest /clock (s), None before the first."""
+        self.reward: float | None = None
+        self.total_reward = 0.0
+        self.rewards = 0
+        self._samples: deque[tuple[float, float]] = deque()
+        self.create_subscription(Clock, topics.CLOCK, self._on_clock,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.create_subscription(Float32, topics.REWARD, self._on_reward, 10)
+        self._session_pub = self.create_publisher(String, SESSION, SESSION_QOS)
+        self._session_pub.publish(String(data=session.to_json()))
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def _on_reward(self, msg: Float32) -> None:
+        self.reward = msg.data
+        self.total_reward += msg.data
+        self.rewards += 1
+
+    def real_time_factor(self) -> float | None:
+        """Simulated seconds per wall second over the last ``RTF_WINDOW`` s (None until measurable)."""
+        now = time.monotonic()
+        if self.sim_time is not None:
+            self._samples.append((now, self.sim_time))
+        while len(self._samples) > 2 and now - self._samples[1][0] >= RTF_WINDOW:
+            self._samples.popleft()
+        if len(self._samples) < 2 or self._samples[-1][0] - self._samples[0][0] < 0.2:
+            return None
+        (w0, s0), (w1, s1) = self._samples[0], self._samples[-1]
+        return (s1 - s0) / (w1 - w0)
+
+    def line(self) -> str:
+        """``sim 12.3 s | RTF 1.00 | reward 0.123 (return 4.56 over 12 steps)``."""
+        if self.sim_time is None:
+            return "waiting for /clock ..."
+        rtf = self.real_time_factor()
+        text = f"sim {self.sim_time:8.1f} s | RTF {'  -  ' if rtf is None else f'{rtf:5.2f}'}"
+        if self.reward is None:
+            return text + " | waiting for /swarm/reward ..."
+        reward, total = self.reward + 0.0, self.total_reward + 0.0  # + 0.0: no "-0.000"
+        return text + f" | reward {reward:8.3f} (return {total:.2f} over {self.rewards} steps)"

@@ -1,0 +1,76 @@
+"""``swarmgail train gail|ppo``: train a policy by GAIL from demonstration bags, or by PPO on the mission reward.
+
+Examples::
+
+    swarmgail train gail --mission aggregation --demos bags/aggregation/demo --out runs/agg_human
+    swarmgail train ppo --mission aggregation --out runs/agg_ppo
+    swarmgail train gail --mission aggregation --demos runs/agg_ppo/demos/rollout_0 --out runs/agg_from_ppo
+    swarmgail train ppo --mission full_speed --out runs/fs --sim ros --launch-sim-nodes 2
+
+Restarting the same command after an interruption resumes the run from its last
+snapshot. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
+``runs/NAME/config.json``.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+
+from gail_trainer.config import add_config_arguments, config_from_args
+from gail_trainer.run_files import RunConflict
+
+from swarmgail import REPO_ROOT
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="algo_command", required=True, metavar="ALGO")
+    for algo, text in (("gail", "imitate demonstration bags (GAIL with a swarm-level discriminator)"),
+                       ("ppo", "maximise the mission reward (PPO baseline); its rollouts become demonstration bags")):
+        p = sub.add_parser(algo, help=text, description=text)
+        add_config_arguments(p, algo=algo)
+        p.add_argument("--overwrite", action="store_true", help="delete an existing, different run in --out first")
+        p.add_argument("--launch-sim-nodes", type=int, default=0, metavar="K",
+                       help="with --sim ros: start K local lock-step simulator nodes sharing --envs (default: use "
+                            "running nodes named by --sim-nodes)")
+        p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gail_trainer.lockstep_launch import lockstep_nodes
+    from gail_trainer.swarm_task import default_arena_path
+    from gail_trainer.train import train
+
+    try:
+        cfg = config_from_args(args)
+    except ValueError as exc:
+        print(f"swarmgail train {args.algo}: {exc}", file=sys.stderr)
+        return 2
+    launch = args.launch_sim_nodes
+    if launch and cfg.sim != "ros":
+        print("swarmgail train: --launch-sim-nodes needs --sim ros", file=sys.stderr)
+        return 2
+    if launch and not 1 <= launch <= cfg.envs:
+        print(f"swarmgail train: --launch-sim-nodes must be in [1, --envs={cfg.envs}]", file=sys.stderr)
+        return 2
+    with contextlib.ExitStack() as stack:
+        if launch:
+            shards = [cfg.envs // launch + (k < cfg.envs % launch) for k in range(launch)]
+            names = stack.enter_context(lockstep_nodes(
+                shards, robots=cfg.robots, arena_file=cfg.arena or default_arena_path(cfg.mission),
+                physics_dt=cfg.physics_dt, control_period=cfg.control_period))
+            cfg.sim_nodes = tuple(names)
+        try:
+            policy = train(cfg, overwrite=args.overwrite, progress=not args.no_progress)
+        except (RunConflict, FileNotFoundError, ValueError, TimeoutError) as exc:
+            print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
+            return 1
+    print(f"final policy: {_shown(policy)}")
+    return 0
+
+
+def _shown(path) -> str:
+    try:
+        return str(path.resolve().relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)

@@ -1,0 +1,45 @@
+"""Conversions between ROS message fields and the numpy state of the cores.
+
+Pure functions on plain numbers and arrays (no rclpy import), shared by the
+simulator, behaviours and aggregator nodes and the robot controller. Angles in
+radians, times in integer nanoseconds or float seconds, lengths in metres.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+NS_PER_S = 1_000_000_000
+
+
+def yaw_to_quaternion(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Quaternion (z, w) components of rotations by ``yaw`` (...) about the z axis (x = y = 0)."""
+    half = 0.5 * np.asarray(yaw, dtype=np.float64)
+    return np.sin(half), np.cos(half)
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Heading (rad, [-pi, pi]) of an orientation quaternion: its rotation about the world z axis.
+
+    A non-unit quaternion is fine (the ratio is what counts); an all-zero or
+    non-finite one gives NaN.
+    """
+    if not all(map(math.isfinite, (x, y, z, w))) or not (x or y or z or w):
+        return math.nan
+    return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+
+
+def split_ns(ns: int) -> tuple[int, int]:
+    """``(sec, nanosec)`` of a non-negative time in nanoseconds (builtin_interfaces/Time)."""
+    return ns // NS_PER_S, ns % NS_PER_S
+
+
+def stamp_to_ns(sec: int, nanosec: int) -> int:
+    """Nanoseconds of a builtin_interfaces/Time ``(sec, nanosec)``."""
+    return sec * NS_PER_S + nanosec
+
+
+def seconds_to_ns(seconds: float) -> int:
+    """Nearest integer nanoseconds of a duration in seconds."""
+    return int(round(seconds * NS_PER_S))

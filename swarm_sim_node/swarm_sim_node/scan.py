@@ -1,0 +1,157 @@
+"""A 2-D laser scan that sees the other robots, and the 5 lidar sectors rebuilt from a scan.
+
+:func:`cast_scan` is what the simulator node publishes on ``/robot_i/scan``: beams
+from each robot's centre, ``angle_min + k * angle_increment`` counter-clockwise from
+its heading, hitting the other robots' bodies (circles of radius ``RADIUS``). As in
+the reference tool, walls are invisible. A beam that hits nothing within
+``range_max`` reads ``+inf`` (REP 117).
+
+:func:`sectors_from_scan` turns any ``sensor_msgs/LaserScan`` (simulated or a real
+TurtleBot 4's) into the 5 sector readings of the local observation: per sector the
+nearest valid return, capped at ``LIDAR_RANGE``. On a simulated scan it matches
+``SwarmSim.lidar()`` up to the beam spacing: a beam through the other robot's centre
+reads exactly its surface distance; with 360 beams the nearest beam is at most 0.5 deg
+off, which reads at most ``d (1 - cos 0.5 deg) + R (1 - cos(asin(d sin 0.5 deg / R)))``
+(< 1 mm at 1 m) more. A robot whose body straddles a sector boundary shows in both
+sectors of the scan but only in its centre's sector in ``SwarmSim.lidar()``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_sim_node.robot_model import LIDAR_RANGE, N_SECTORS, RADIUS, SECTOR_WIDTH
+
+TWO_PI = 2.0 * np.pi
+SCAN_BEAMS = 360
+"""Default number of beams over the full circle (1 deg apart)."""
+SCAN_RANGE_MAX = LIDAR_RANGE + 1.0
+"""Default ``range_max`` of the simulated scan (m): beyond the 2 m sector cap so that
+the cap, not the scan, decides the sector reading."""
+
+
+def beam_angles(beams: int = SCAN_BEAMS, angle_min: float = 0.0) -> tuple[float, float]:
+    """``(angle_min, angle_increment)`` (rad) of a full-circle scan of ``beams`` beams."""
+    return float(angle_min), TWO_PI / beams
+
+
+def cast_scan(
+    positions: np.ndarray,
+    headings: np.ndarray,
+    *,
+    beams: int = SCAN_BEAMS,
+    angle_min: float = 0.0,
+    range_max: float = SCAN_RANGE_MAX,
+    radius: float = RADIUS,
+) -> np.ndarray:
+    """Ranges (E, N, beams) float32 (m, ``inf`` = no return) of every robot's scan.
+
+    positions: (E, N, 2) m; headings: (E, N) rad. Beam k of robot i points at
+    ``heading_i + angle_min + k * 2 pi / beams``; its range is the distance from robot
+    i's centre to the nearest point where it enters another robot's circle.
+
+    Vectorised over all robot pairs at once: a robot j at centre distance d covers the
+    bearings within ``asin(radius / d)`` of its centre, so only those beams are
+    evaluated (about 2 asin(R/d) / increment of them per pair, not ``beams``).
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    theta = np.asarray(headings, dtype=np.float64)
+    if pos.ndim != 3 or pos.shape[-1] != 2 or theta.shape != pos.shape[:2]:
+        raise ValueError(f"positions must be (E, N, 2) and headings (E, N), got {pos.shape} and {theta.shape}")
+    e, n, _ = pos.shape
+    inc = TWO_PI / beams
+    out = np.full(e * n * beams, np.inf, dtype=np.float32)
+    if n < 2:
+        return out.reshape(e, n, beams)
+    d = pos[:, None, :, :] - pos[:, :, None, :]  # (E, i, j, 2): j relative to i
+    dist = np.hypot(d[..., 0], d[..., 1])
+    near = (dist - radius <= range_max) & (dist > 0.0)
+    near[:, np.arange(n), np.arange(n)] = False
+    env, i, j = np.nonzero(near)
+    dist = dist[env, i, j]
+    bearing = np.arctan2(d[env, i, j, 1], d[env, i, j, 0]) - theta[env, i] - angle_min
+    bearing -= TWO_PI * np.floor(bearing / TWO_PI)  # [0, 2 pi) from beam 0
+    half = np.arcsin(np.minimum(radius / dist, 1.0))
+    first = np.ceil((bearing - half) / inc).astype(np.int64)
+    count = np.clip(np.floor((bearing + half) / inc).astype(np.int64) - first + 1, 0, beams)
+    hit = count > 0
+    if not hit.any():
+        return out.reshape(e, n, beams)
+    first, count, dist, bearing = first[hit], count[hit], dist[hit], bearing[hit]
+    base = ((env * n + i)[hit] * beams).astype(np.int32)
+    # beam indices of all pairs, concatenated: k runs from first to first + count - 1 per pair
+    total = int(count.sum())
+    starts = np.cumsum(count) - count
+    jumps = np.ones(total, dtype=np.int32)
+    jumps[0] = first[0]
+    jumps[starts[1:]] = first[1:] - (first[:-1] + count[:-1] - 1)
+    k = np.cumsum(jumps, dtype=np.int32)
+    delta = k.astype(np.float32)
+    delta *= np.float32(inc)
+    delta -= np.repeat(bearing.astype(np.float32), count)
+    dp = np.repeat(dist.astype(np.float32), count)
+    sin_d = np.sin(delta)
+    across = dp * sin_d
+    sin_d *= sin_d
+    cos_d = np.sqrt(np.maximum(np.float32(1.0) - sin_d, np.float32(0.0)), out=sin_d)  # |delta| <= 90 deg
+    across *= across
+    ranges = dp * cos_d - np.sqrt(np.maximum(np.float32(radius * radius) - across, np.float32(0.0)))
+    np.maximum(ranges, np.float32(0.0), out=ranges)
+    k[k < 0] += beams
+    k[k >= beams] -= beams
+    flat = np.repeat(base, count)
+    flat += k
+    keep = ranges <= range_max
+    np.minimum.at(out, flat[keep], ranges[keep])
+    return out.reshape(e, n, beams)
+
+
+def sectors_from_scan(
+    ranges: np.ndarray,
+    angle_min: float,
+    angle_increment: float,
+    range_max: float,
+    *,
+    range_min: float = 0.0,
+) -> np.ndarray:
+    """The 5 lidar sector readings (..., 5) float32 (m) from scan ranges (..., beams).
+
+    Beam k is at ``angle_min + k * angle_increment`` rad counter-clockwise from the
+    heading; sector s holds bearings in ``[s, s + 1) * 72 deg`` (front-left, left,
+    back, right, front-right). A return counts if it is finite and in
+    ``(range_min, range_max]``; NaN, inf, 0 and out-of-range readings mean "nothing
+    seen".
+
+    Each sector reads the nearest *object* whose bearing lies in it, capped at
+    ``LIDAR_RANGE`` (2 m, also the reading of a sector with no object). An object's
+    bearing is that of its nearest beam, found as a local minimum of the range
+    profile (a return no farther than the previous beam and nearer than the next;
+    the profile wraps around when the scan covers the full circle). For a round
+    robot body the nearest beam is the one closest to its centre, so this is the
+    observation of the simulator (``SwarmSim.lidar()``: nearest robot per sector by
+    the bearing of its centre), not merely the nearest return per sector: a robot
+    straddling a sector boundary counts once, in its centre's sector. Pure; the same
+    function serves the simulator's scan and a real robot's.
+    """
+    r = np.asarray(ranges, dtype=np.float32)
+    if r.ndim < 1 or r.shape[-1] < 1:
+        raise ValueError(f"ranges must be shaped (..., beams) with beams >= 1, got {r.shape}")
+    if not (np.isfinite(angle_min) and np.isfinite(angle_increment) and angle_increment != 0):
+        raise ValueError(f"angle_min and angle_increment must be finite and the increment non-zero, "
+                         f"got {angle_min}, {angle_increment}")
+    beams = r.shape[-1]
+    bearing = angle_min + angle_increment * np.arange(beams)
+    bearing -= TWO_PI * np.floor(bearing / TWO_PI)
+    sector = np.minimum((bearing / SECTOR_WIDTH + 1e-9).astype(np.int64), N_SECTORS - 1)
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(r) & (r > range_min) & (r <= range_max)
+    r = np.where(valid, r, np.float32(np.inf))
+    full_circle = abs(abs(angle_increment) * beams - TWO_PI) < abs(angle_increment) / 2
+    pad = np.full_like(r[..., :1], np.inf)
+    prev = np.concatenate((r[..., -1:] if full_circle else pad, r[..., :-1]), axis=-1)
+    nxt = np.concatenate((r[..., 1:], r[..., :1] if full_circle else pad), axis=-1)
+    r = np.where((r <= prev) & (r < nxt), r, np.float32(np.inf))
+    out = np.empty(r.shape[:-1] + (N_SECTORS,), dtype=np.float32)
+    for s in range(N_SECTORS):
+        cols = sector == s
+        out[..., s] = r[..., cols].min(axis=-1) if cols.any() else np.inf
+    return np.minimum(out, np.float32(LIDAR_RANGE))

@@ -1,0 +1,53 @@
+"""The ``main`` of every project node: init rclpy, build the node, spin it, exit cleanly on SIGINT/SIGTERM.
+
+The signals only set a flag that the spin loop checks between callbacks. rclpy's own
+handler (or Python's KeyboardInterrupt) can fire in the middle of a message conversion
+and then surfaces as an error from ``take_message``, a crash under load at shutdown
+(as reported for joint_state_publisher, ros/joint_state_publisher#117).
+"""
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+EXIT_BAD_CONFIG = 2
+"""Exit status of a node that cannot start because of its parameters or files."""
+SPIN_TIMEOUT = 0.1
+"""Longest wait (s) between two checks of the stop flag while no callback is ready."""
+
+
+def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
+    """Spin the node ``factory()`` builds until SIGINT or SIGTERM; return the exit status.
+
+    A node whose construction raises ValueError (ArenaError, CommandError, bad
+    parameter values) or a rclpy ParameterException (wrong parameter type) is not
+    started: the reason is logged and the status is :data:`EXIT_BAD_CONFIG`.
+    """
+    stop: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
+            try:
+                node = factory()
+            except (ValueError, ParameterException) as exc:
+                rclpy.logging.get_logger(name).fatal(f"cannot start: {exc}")
+                return EXIT_BAD_CONFIG
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            while not stop:
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+            executor.remove_node(node)
+            node.destroy_node()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0

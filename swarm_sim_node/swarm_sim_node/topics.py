@@ -1,0 +1,45 @@
+"""Topic and frame names of the swarm's ROS 2 interface (DESIGN.md, "Topic interface").
+
+Simulated and real robots look the same on these topics. Per-robot names are
+patterns with ``{i}`` for the robot index: ``CMD_VEL.format(i=2)`` is
+``/robot_2/cmd_vel``.
+"""
+from __future__ import annotations
+
+ROBOT = "robot_{i}"
+CMD_VEL = "/robot_{i}/cmd_vel"
+"""geometry_msgs/Twist (or TwistStamped): commanded (v m/s, w rad/s)."""
+ODOM = "/robot_{i}/odom"
+"""nav_msgs/Odometry: pose in the world frame, twist = achieved (v, w)."""
+SCAN = "/robot_{i}/scan"
+"""sensor_msgs/LaserScan of the other robots."""
+BUMPER = "/robot_{i}/bumper"
+"""std_msgs/Bool: contact since the previous message."""
+GROUND_COLOR = "/robot_{i}/ground_color"
+"""std_msgs/UInt8: 0 gray, 1 white, 2 black."""
+POSE = "/vicon/robot_{i}/robot_{i}"
+"""geometry_msgs/PoseStamped in ``WORLD_FRAME`` (the ros2-vicon-receiver name and type)."""
+
+COMMAND = "/swarm/command"
+BEACONS = "/swarm/beacons"
+COMMAND_STATUS = "/swarm/command_status"
+FEATURES = "/swarm/features"
+REWARD = "/swarm/reward"
+CLOCK = "/clock"
+
+WORLD_FRAME = "world"
+BASE_FRAME = "robot_{i}/base_link"
+LASER_FRAME = "robot_{i}/laser"
+
+SENSOR_DEPTH = 10
+"""History depth of the simulator's publishers."""
+INPUT_DEPTH = 100
+"""History depth of subscriptions that must not drop data when their node lags behind."""
+
+
+def robot_topic(pattern: str, i: int) -> str:
+    """The name of robot ``i``'s topic from a pattern with ``{i}`` (ValueError naming a bad pattern)."""
+    try:
+        return pattern.format(i=i)
+    except (KeyError, IndexError, ValueError) as exc:
+        raise ValueError(f"topic pattern {pattern!r} must use only the field {{i}} ({exc})") from None

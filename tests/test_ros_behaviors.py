@@ -1,0 +1,131 @@
+"""The behaviours node driving the simulator node over DDS: Come, beacons, malformed commands.
+
+One simulator and one behaviours process (3 robots, foraging arena, 4x real time) serve
+the module. Commands go through the real ``swarmgail teleop``/``beacon`` commands or a
+probe publisher; robot positions are read from the pose topics.
+"""
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import String
+
+from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
+
+pytestmark = pytest.mark.ros
+ROBOTS = 3
+DESIGN_EXAMPLE = '{"behavior": "come", "robots": [0, 2], "target": [1.0, -0.5]}'
+"""The command of DESIGN.md's ``ros2 topic pub --once`` example, verbatim."""
+
+
+@pytest.fixture(scope="module")
+def swarm(tmp_path_factory):
+    log_dir = tmp_path_factory.mktemp("behaviors")
+    common = {"robots": ROBOTS, "arena_file": arena_path("foraging"), "seed": 5}
+    params = {"swarm_sim": {**common, "rate_factor": 4.0},
+              "swarm_behaviors": {**common, "use_sim_time": True}}
+    with running_nodes([SIM, BEHAVIORS], params, log_dir):
+        probe = Probe()
+        try:
+            for i in range(ROBOTS):
+                probe.record(f"/vicon/robot_{i}/robot_{i}", PoseStamped,
+                             convert=lambda m: (m.pose.position.x, m.pose.position.y))
+            probe.record("/swarm/command_status", String, convert=lambda m: json.loads(m.data))
+            wait_until(lambda: len(probe.received(f"/vicon/robot_{ROBOTS - 1}/robot_{ROBOTS - 1}")) > 0, 30, "poses")
+            yield probe
+        finally:
+            probe.close()
+
+
+def positions(probe) -> np.ndarray:
+    return np.array([probe.received(f"/vicon/robot_{i}/robot_{i}")[-1] for i in range(ROBOTS)])
+
+
+def swarmgail(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "swarmgail.cli", *args], capture_output=True, text=True, timeout=60)
+
+
+def settle(probe, seconds: float = 1.0) -> np.ndarray:
+    """Positions once no robot has moved more than 1 mm in ``seconds`` of wall time."""
+    deadline = time.monotonic() + 40
+    before = positions(probe)
+    while True:
+        time.sleep(seconds)
+        now = positions(probe)
+        if np.abs(now - before).max() < 1e-3:
+            return now
+        assert time.monotonic() < deadline, "the robots never came to rest"
+        before = now
+
+
+def test_come_makes_the_robots_converge_on_the_target(swarm):
+    probe = swarm
+    target = np.array([-1.2, 1.2])
+    start = positions(probe)
+    assert np.linalg.norm(start - target, axis=1).min() > 0.8
+    done = swarmgail("teleop", "come", "--robots", "all", "--target=-1.2,1.2")
+    assert done.returncode == 0 and done.stdout.startswith("accepted"), done.stdout + done.stderr
+    end = settle(probe)
+    dist = np.linalg.norm(end - target, axis=1)
+    assert dist.min() < 0.25 and dist.mean() < 0.6 and dist.max() < 1.0, dist
+
+
+def test_a_beacon_switches_the_robots_that_enter_it(swarm):
+    probe = swarm
+    center, radius = np.array([0.0, 0.0]), 0.6
+    done = swarmgail("beacon", "set", "--beacon", f"{center[0]},{center[1]},{radius},stop")
+    assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr
+    target = np.array([1.2, -1.2])  # straight through the beacon from the previous cluster
+    done = swarmgail("teleop", "come", "--robots", "all", "--target=1.2,-1.2")
+    assert done.returncode == 0, done.stdout + done.stderr
+    end = settle(probe)
+    assert (np.linalg.norm(end - center, axis=1) <= radius + 0.05).all(), end
+    assert (np.linalg.norm(end - target, axis=1) > 1.0).all(), end
+    done = swarmgail("beacon", "clear")
+    assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr
+
+
+def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_works(swarm):
+    probe = swarm
+    bad_commands = [
+        ("{not json", "data: not valid JSON"),
+        ('{"behavior": "dance", "robots": "all"}', "behavior: unknown behaviour 'dance'"),
+        ('{"behavior": "come", "robots": "all", "target": [NaN, 0.0]}', "target[0]: must be finite"),
+        ('{"behavior": "come", "robots": "all", "target": [1e400, 0.0]}', "target[0]: must be finite"),
+        ('{"behavior": "stop", "robots": [100000000000000000000000000]}', "robots[0]: robot id"),
+        ("x" * 1_000_000, "data: too large"),
+        ('{"behavior": 7, "robots": "all"}', "behavior: must be a string"),
+        ("[1, 2, 3]", "data: must be a JSON object"),
+        ('{"behavior": "stop", "robots": "all", "speed": 1}', "speed: unknown key"),
+    ]
+    bad_beacons = [
+        ('{"beacons": [{"center": [0, 0], "radius": -1, "behavior": "stop"}]}', "beacons[0].radius"),
+        ('{"beacons": "all"}', "beacons: must be a list"),
+        ("\u0000\ufffd", "data: not valid JSON"),
+    ]
+    commands = probe.publisher("/swarm/command", String)
+    beacons = probe.publisher("/swarm/beacons", String)
+    probe.clear("/swarm/command_status")
+    for text, _ in bad_commands:
+        commands.publish(String(data=text))
+    for text, _ in bad_beacons:
+        beacons.publish(String(data=text))
+    start = positions(probe)
+    commands.publish(String(data=DESIGN_EXAMPLE))
+
+    def by_kind(kind):
+        return [s for s in probe.received("/swarm/command_status") if s["kind"] == kind]
+    wait_until(lambda: len(by_kind("command")) == len(bad_commands) + 1 and len(by_kind("beacons")) == len(bad_beacons),
+               30, "a status for every message")
+    for (text, reason), status in zip(bad_commands + bad_beacons, by_kind("command")[:-1] + by_kind("beacons")):
+        assert status["status"] == "rejected" and status["reason"].startswith(reason), (text[:60], status)
+    assert by_kind("command")[-1] == {"status": "accepted", "kind": "command", "id": None}
+
+    target = np.array([1.0, -0.5])
+    wait_until(lambda: (np.linalg.norm(positions(probe)[[0, 2]] - target, axis=1)
+                        < np.linalg.norm(start[[0, 2]] - target, axis=1) - 0.3).all(), 30,
+               "robots 0 and 2 to approach the target")

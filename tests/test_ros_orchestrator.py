@@ -1,0 +1,70 @@
+"""``swarmgail sim``: starts the three nodes, prints status, stops cleanly, and fails loudly when a node dies."""
+import os
+import queue
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+STATUS = re.compile(r"sim\s+[\d.]+ s \| RTF\s+[\d.]+ \| reward\s+-?[\d.]+")
+STARTED = re.compile(r"started (\w+) \(pid (\d+)\)")
+
+
+def sim_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "swarmgail.cli", "sim", "--robots", "3", "--rate-factor", "3",
+            "--status-period", "0.5", *args]
+
+
+def gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def test_bad_arguments_exit_2_naming_the_argument():
+    done = subprocess.run(sim_command("--mission", "juggling"), capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "--mission must be one of" in done.stderr
+
+
+@pytest.mark.ros
+def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
+    done = subprocess.run(sim_command("--duration", "8"), capture_output=True, text=True, timeout=90)
+    assert done.returncode == 0, done.stdout + done.stderr
+    started = dict(STARTED.findall(done.stdout))
+    assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator"}
+    assert STATUS.search(done.stdout), done.stdout
+    assert done.stdout.rstrip().endswith("stopped cleanly")
+    assert all(gone(int(pid)) for pid in started.values())
+
+
+@pytest.mark.ros
+def test_a_node_that_dies_makes_sim_exit_non_zero_naming_it(tmp_path):
+    proc = subprocess.Popen(sim_command("--log-dir", str(tmp_path)), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout], daemon=True).start()
+    started: dict[str, int] = {}
+    deadline = time.monotonic() + 60
+    try:
+        while True:
+            line = lines.get(timeout=max(deadline - time.monotonic(), 0.1))
+            started.update({name: int(pid) for name, pid in STARTED.findall(line)})
+            if STATUS.search(line):
+                break
+        os.kill(started["swarm_behaviors"], signal.SIGKILL)
+        code = proc.wait(timeout=30)
+        stderr = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert code == 1
+    assert "node swarm_behaviors" in stderr and "exited unexpectedly (killed by SIGKILL)" in stderr, stderr
+    assert all(gone(pid) for pid in started.values())
+    assert (tmp_path / "swarm_behaviors.log").exists() and (tmp_path / "params.yaml").exists()
