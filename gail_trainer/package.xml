@@ -6,6 +6,10 @@
   <description>Gymnasium env, bag to trajectories, GAIL with a swarm-level discriminator, PPO baseline, evaluation</description>
   <maintainer email="swarmgail@example.org">SwarmGAIL developers</maintainer>
   <license>MIT</license>
+  <exec_depend>swarm_sim_node</exec_depend>
+  <exec_depend>swarm_behaviors</exec_depend>
+  <exec_depend>feature_aggregator</exec_depend>
+  <exec_depend>turtlebot_controller</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

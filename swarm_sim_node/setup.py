@@ -18,5 +18,6 @@ setup(
     description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
     license="MIT",
     tests_require=["pytest"],
-    entry_points={"console_scripts": [f"{PACKAGE} = {PACKAGE}.node:main"]},
+    entry_points={"console_scripts": [f"{PACKAGE} = {PACKAGE}.node:main",
+                                      "lockstep_node = swarm_sim_node.lockstep_node:main"]},
 )

@@ -1,0 +1,250 @@
+"""The whole configuration of a training run, in one dataclass saved next to its results.
+
+CleanRL style: every field has a one-line docstring, which is also its ``--help``
+text; :func:`add_config_arguments` turns the fields into ``--kebab-case`` options
+and :func:`config_from_args` reads them back. A run directory holds its
+``config.json`` (:meth:`TrainConfig.save`); restarting the same command resumes it.
+
+Budget: ``timesteps`` counts agent steps (one robot acting for one control period),
+as SB3 does for a vectorised env of E x N slots. One round of GAIL (or one PPO
+update) collects ``rollout_episodes`` episodes of every env, i.e.
+``envs * robots * rollout_episodes * episode_steps`` agent steps.
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import inspect
+import json
+import math
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+
+from feature_aggregator.rewards import MISSIONS
+
+ALGOS = ("gail", "ppo")
+SIMS = ("inprocess", "ros")
+DEMO_SOURCES = ("human", "scripted", "ppo")
+
+
+@dataclass
+class TrainConfig:
+    """Configuration of one GAIL or PPO run (paper sections III-D and IV-C)."""
+
+    algo: str = "gail"
+    """Algorithm: gail (imitate the demonstrations) or ppo (maximise the mission reward)."""
+    mission: str = "aggregation"
+    """Mission (arena and reward): standing_still, full_speed, controlled_speed, aggregation, dispersion or foraging."""
+    out: str = "runs/run"
+    """Run directory: config.json, rounds.csv, tb/, snapshots/, checkpoint/, policy.npz."""
+    demos: tuple[str, ...] = ()
+    """Demonstration bags (gail), comma-separated; each is replayed into demo_rollouts rollouts."""
+    demo_rollouts: int = 5
+    """Rollouts generated from each demonstration bag (paper: 5)."""
+    demo_source: str = ""
+    """Source of the demonstrations for the plots: human, scripted or ppo (empty: from the bags)."""
+    arena: str = ""
+    """Arena file (empty: the mission's ros2_ws/config/arenas/<mission>.json)."""
+    seed: int = 0
+    """Seed of the policy, the discriminator and the training spawns (demonstrations replay from their bag's seed)."""
+    timesteps: int = 1_000_000
+    """Training budget in agent steps (robots x control steps); rounded down to whole rounds."""
+    envs: int = 64
+    """Parallel environments (with --sim ros: in total over the lock-step nodes)."""
+    robots: int = 3
+    """Robots per environment (paper: 3)."""
+    episode_seconds: float = 51.0
+    """Episode length (s) (paper: 51)."""
+    control_period: float = 1.0
+    """Control period (s) of the policy in simulation (paper: 1)."""
+    physics_dt: float = 0.1
+    """Physics integration step (s)."""
+    sim: str = "inprocess"
+    """Simulator backend: inprocess (fast) or ros (lock-step nodes driven by the gail_trainer node)."""
+    sim_nodes: tuple[str, ...] = ("lockstep",)
+    """With --sim ros: namespaces of the running lock-step nodes, comma-separated (one shard each)."""
+    ros_timeout: float = 20.0
+    """With --sim ros: seconds to wait for the lock-step nodes (discovery) and for each reply."""
+    snapshots: int = 100
+    """Policy snapshots kept over the run, evenly spaced (paper: 100), plus the initial policy_000."""
+    eval_episodes: int = 5
+    """Evaluation episodes per policy (paper: 5)."""
+    rollout_episodes: int = 1
+    """Episodes of every env collected per round (PPO n_steps = this x episode steps)."""
+    n_epochs: int = 5
+    """PPO epochs over each round's samples."""
+    minibatches: int = 4
+    """PPO minibatches per epoch (batch size = samples per round / minibatches)."""
+    learning_rate: float = 1e-3
+    """PPO Adam learning rate."""
+    gamma: float = 0.97
+    """PPO discount factor per control step."""
+    gae_lambda: float = 0.95
+    """PPO GAE lambda."""
+    clip_range: float = 0.2
+    """PPO clipping parameter."""
+    ent_coef: float = 0.0
+    """PPO entropy bonus coefficient."""
+    log_std_init: float = -1.0
+    """Initial log standard deviation of the policy's Gaussian (normalised action units)."""
+    policy_hidden: tuple[int, ...] = (64, 64)
+    """Hidden layers of the policy and value MLPs (paper: 64-64)."""
+    disc_hidden: tuple[int, ...] = (32, 32)
+    """Hidden layers of the discriminator MLP (paper: 32-32)."""
+    disc_lr: float = 3e-4
+    """Discriminator Adam learning rate."""
+    disc_updates: int = 2
+    """Discriminator updates per round."""
+    demo_batch_size: int = 256
+    """Expert (and as many generator) samples per discriminator update."""
+    torch_threads: int = 1
+    """Torch intra-op threads (the simulator and the networks are small)."""
+
+    def __post_init__(self) -> None:
+        self.demos = _as_tuple(self.demos, str)
+        self.sim_nodes = _as_tuple(self.sim_nodes, str)
+        self.policy_hidden = _as_tuple(self.policy_hidden, int)
+        self.disc_hidden = _as_tuple(self.disc_hidden, int)
+        problems = self.problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    def problems(self) -> list[str]:
+        """Every invalid field, as "field: problem" strings."""
+        out = []
+        if self.algo not in ALGOS:
+            out.append(f"algo: must be one of {ALGOS}, got {self.algo!r}")
+        if self.mission not in MISSIONS:
+            out.append(f"mission: must be one of {MISSIONS}, got {self.mission!r}")
+        if self.sim not in SIMS:
+            out.append(f"sim: must be one of {SIMS}, got {self.sim!r}")
+        if self.demo_source and self.demo_source not in DEMO_SOURCES:
+            out.append(f"demo_source: must be one of {DEMO_SOURCES} or empty, got {self.demo_source!r}")
+        if self.algo == "gail" and not self.demos:
+            out.append("demos: gail needs at least one demonstration bag")
+        for name in ("demo_rollouts", "timesteps", "envs", "robots", "snapshots", "eval_episodes", "rollout_episodes",
+                     "n_epochs", "minibatches", "disc_updates", "demo_batch_size", "torch_threads"):
+            if getattr(self, name) < 1:
+                out.append(f"{name}: must be >= 1, got {getattr(self, name)}")
+        for name in ("episode_seconds", "control_period", "physics_dt", "learning_rate", "disc_lr", "ros_timeout"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                out.append(f"{name}: must be a positive number, got {value}")
+        if not out:
+            steps = self.episode_seconds / self.control_period
+            if abs(steps - round(steps)) > 1e-9:
+                out.append(f"episode_seconds: {self.episode_seconds} is not a multiple of control_period "
+                           f"{self.control_period}")
+            elif self.timesteps < self.round_timesteps:
+                out.append(f"timesteps: {self.timesteps} is less than one round ({self.round_timesteps} agent steps "
+                           f"= envs x robots x rollout_episodes x episode steps)")
+        return out
+
+    # ----------------------------------------------------------- derived sizes
+
+    @property
+    def episode_steps(self) -> int:
+        """Control steps per episode."""
+        return int(round(self.episode_seconds / self.control_period))
+
+    @property
+    def n_steps(self) -> int:
+        """PPO rollout length per agent slot (whole episodes, so rounds start with a reset)."""
+        return self.rollout_episodes * self.episode_steps
+
+    @property
+    def round_timesteps(self) -> int:
+        """Agent steps collected per round."""
+        return self.envs * self.robots * self.n_steps
+
+    @property
+    def rounds(self) -> int:
+        """Rounds of the run (GAIL rounds, or PPO updates)."""
+        return self.timesteps // self.round_timesteps
+
+    @property
+    def batch_size(self) -> int:
+        """PPO minibatch size: the largest divisor of a round's samples up to samples / minibatches."""
+        n = self.round_timesteps
+        b = max(1, n // self.minibatches)
+        while n % b:
+            b -= 1
+        return b
+
+    # ------------------------------------------------------------ persistence
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def save(self, path: str | Path) -> None:
+        """Write the configuration as JSON (plus the field docs under ``"_doc"``)."""
+        data = {**self.to_dict(), "_doc": field_docs()}
+        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "TrainConfig":
+        """Read a ``config.json``; unknown keys are an error naming them."""
+        data = json.loads(Path(path).read_text())
+        data.pop("_doc", None)
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"{path}: unknown configuration fields {unknown}")
+        return cls(**data)
+
+    def differences(self, other: "TrainConfig") -> list[str]:
+        """Names of the fields whose values differ from ``other``'s."""
+        return [f.name for f in dataclasses.fields(self) if getattr(self, f.name) != getattr(other, f.name)]
+
+
+def _as_tuple(value, kind) -> tuple:
+    if isinstance(value, str):
+        value = [v for v in value.split(",") if v.strip()]
+    return tuple(kind(v.strip()) if isinstance(v, str) else kind(v) for v in value)
+
+
+def field_docs(cls=TrainConfig) -> dict[str, str]:
+    """The docstring under each field of a dataclass, read from its source."""
+    tree = ast.parse(inspect.getsource(cls))
+    body = tree.body[0].body
+    docs = {}
+    for node, nxt in zip(body, body[1:]):
+        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+            docs[node.target.id] = " ".join(str(nxt.value.value).split())
+    return docs
+
+
+def add_config_arguments(parser: argparse.ArgumentParser, *, algo: str, skip: tuple[str, ...] = ("algo",)) -> None:
+    """Add one ``--option`` per :class:`TrainConfig` field (defaults shown); ``algo`` fixes the algorithm."""
+    docs = field_docs()
+    hints = typing.get_type_hints(TrainConfig)
+    defaults = TrainConfig(algo="ppo")
+    required = {"mission", "out"} | ({"demos"} if algo == "gail" else set())
+    for f in dataclasses.fields(TrainConfig):
+        if f.name in skip:
+            continue
+        kind = hints[f.name]
+        default = getattr(defaults, f.name)
+        conv = str if typing.get_origin(kind) is tuple else kind
+        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+        help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {shown})")
+        metavar = "LIST" if conv is str and kind is not str else {int: "N", float: "X"}.get(kind, f.name.upper())
+        parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=conv, required=f.name in required,
+                            default=None, help=help_text, metavar=metavar)
+    parser.set_defaults(algo=algo)
+
+
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """The :class:`TrainConfig` of parsed :func:`add_config_arguments` options (unset ones keep defaults)."""
+    values = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)
+              if getattr(args, f.name, None) is not None}
+    return TrainConfig(**values)
+
+
+def explicit_fields(args: argparse.Namespace) -> set[str]:
+    """Names of the fields given on the command line."""
+    return {f.name for f in dataclasses.fields(TrainConfig) if getattr(args, f.name, None) is not None}
+
+

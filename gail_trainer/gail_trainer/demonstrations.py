@@ -1,0 +1,112 @@
+"""Demonstrations for GAIL: rollouts of a demonstration as ``imitation`` trajectories.
+
+Every robot of every rollout is one trajectory: its joint observations (T+1, 33)
+(local values, then its env's features) and its actions (T, 2) normalised to
+``[-1, 1]`` as the policy acts (:func:`gail_trainer.spaces.to_normalized`), with the
+env's mission reward per step. A :class:`Demonstrations` keeps the trajectories,
+the mission return of each rollout and where they came from (for the plots).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from imitation.data.types import TrajectoryWithRew
+
+from feature_aggregator.joint_obs import joint_obs
+
+from .spaces import to_normalized
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """The expert data of a GAIL run."""
+
+    trajectories: tuple[TrajectoryWithRew, ...]
+    """One per (rollout, robot), normalised actions."""
+    returns: tuple[float, ...]
+    """Mission return of each rollout (sum of the env's step rewards)."""
+    source: str
+    """human, scripted or ppo."""
+    names: tuple[str, ...] = ()
+    """Where they came from (bag paths)."""
+    seeds: tuple[int, ...] = ()
+    """Spawn seed of each rollout, if known (evaluation reuses them)."""
+
+    @property
+    def n_transitions(self) -> int:
+        return sum(len(t.acts) for t in self.trajectories)
+
+
+def rollout_trajectories(*, obs: np.ndarray, features: np.ndarray, acts: np.ndarray,
+                         rewards: np.ndarray) -> list[TrajectoryWithRew]:
+    """Trajectories of every (rollout, robot) of rollout arrays.
+
+    obs: (T+1, E, N, 10) local observations; features: (T+1, E, 23); acts: (T, E, N, 2)
+    physical (v m/s, w rad/s) mean commands; rewards: (T, E). Returns E*N trajectories,
+    env-major (robot i of rollout e at index e*N + i).
+    """
+    obs, features, acts, rewards = (np.asarray(a) for a in (obs, features, acts, rewards))
+    t1, e, n = obs.shape[:3]
+    if features.shape[:2] != (t1, e) or acts.shape[:3] != (t1 - 1, e, n) or rewards.shape != (t1 - 1, e):
+        raise ValueError(f"rollout arrays disagree: obs {obs.shape}, features {features.shape}, acts {acts.shape}, "
+                         f"rewards {rewards.shape} (need (T+1,E,N,10), (T+1,E,23), (T,E,N,2), (T,E))")
+    joint = joint_obs(obs, features)
+    norm = to_normalized(acts)
+    return [TrajectoryWithRew(obs=joint[:, k, i], acts=norm[:, k, i], infos=None, terminal=True,
+                              rews=rewards[:, k].astype(np.float32))
+            for k in range(e) for i in range(n)]
+
+
+def from_rollout(rollout, *, source: str, names: Sequence[str] = ()) -> Demonstrations:
+    """Demonstrations from one rollout object with ``obs``, ``features``, ``acts``, ``rewards`` arrays."""
+    trajs = rollout_trajectories(obs=rollout.obs, features=rollout.features, acts=rollout.acts,
+                                 rewards=rollout.rewards)
+    return Demonstrations(trajectories=tuple(trajs), returns=tuple(np.asarray(rollout.rewards).sum(0).tolist()),
+                          source=source, names=tuple(names), seeds=tuple(getattr(rollout, "seeds", ())))
+
+
+SESSION_SOURCES = {"ppo": "ppo", "demo": "scripted", "script": "scripted", "scripted": "scripted"}
+"""Bag session ``source`` -> demonstration source; any other (``record``, teleop) is ``human``."""
+
+
+def bag_demonstrations(path: str | Path, *, mission: str, n_rollouts: int = 5,
+                       seed: int | None = None) -> tuple[object, str]:
+    """The rollout arrays of one demonstration bag and its source (human, scripted or ppo).
+
+    A bag holding selection or beacon commands is re-executed into ``n_rollouts``
+    rollouts from ``seed`` (default: the bag's own seed, so rollout 0 re-creates the
+    recorded run); a bag without commands (a PPO rollout, or robots driven by
+    ``cmd_vel``) is one rollout read from its recorded topics.
+    """
+    from swarmgail.bags import bag_rollout, bag_script, load_demonstration, recorded_rollout
+
+    bag = load_demonstration(path, mission=mission)
+    source = SESSION_SOURCES.get(bag.session.source, "human")
+    script, _ = bag_script(bag)
+    if script.events:
+        return bag_rollout(bag, n_rollouts=n_rollouts, seed=seed, mission=mission), source
+    return recorded_rollout(bag, mission=mission), source
+
+
+def combine(parts: Sequence[Demonstrations], *, source: str = "") -> Demonstrations:
+    """One set of demonstrations from several (their trajectories, returns, names and seeds concatenated)."""
+    sources = sorted({p.source for p in parts})
+    if not source and len(sources) > 1:
+        raise ValueError(f"demos: the bags mix demonstration sources {sources}; set --demo-source")
+    return Demonstrations(trajectories=tuple(t for p in parts for t in p.trajectories),
+                          returns=tuple(r for p in parts for r in p.returns), source=source or sources[0],
+                          names=tuple(n for p in parts for n in p.names), seeds=tuple(s for p in parts for s in p.seeds))
+
+
+def load_demonstrations(cfg) -> Demonstrations:
+    """The demonstrations of a GAIL configuration: every bag of ``cfg.demos`` (see :func:`bag_demonstrations`)."""
+    parts = []
+    for path in cfg.demos:
+        if not Path(path).exists():
+            raise FileNotFoundError(f"demos: no bag at {path}")
+        rollout, source = bag_demonstrations(path, mission=cfg.mission, n_rollouts=cfg.demo_rollouts)
+        parts.append(from_rollout(rollout, source=source, names=[str(path)]))
+    return combine(parts, source=cfg.demo_source)

@@ -1,0 +1,162 @@
+"""The files of a run directory, its snapshot schedule, round log and resumable checkpoints.
+
+Layout of ``runs/NAME/``::
+
+    config.json              the TrainConfig (with field docs)
+    demonstrations.json      (gail) demonstration source, bags and rollout returns
+    rounds.csv               one row per round: timesteps, wall time, mission return, discriminator stats
+    tb/                      TensorBoard event files
+    snapshots/policy_XXX.*   exported policies: 000 = initial, then ``snapshots`` evenly spaced, the last = final
+    checkpoint/latest.json   the round the newest complete checkpoint resumes at
+    checkpoint/round_NNNNN/  PPO model (with optimiser), discriminator and RNG state
+    policy.npz, policy.json  the final policy (numpy runtime format)
+
+A checkpoint is written with every snapshot; ``latest.json`` is replaced
+atomically after the checkpoint's files are complete, so an interruption at any
+moment leaves the previous checkpoint usable.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .config import TrainConfig
+
+RESUMABLE_CHANGES = frozenset({"sim", "sim_nodes", "ros_timeout", "torch_threads"})
+"""Fields a resumed run may change: they do not change the results (same seed, same trajectories)."""
+
+
+class RunConflict(RuntimeError):
+    """The run directory holds a different run."""
+
+
+class RunFiles:
+    """Paths of one run directory."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        self.config = self.root / "config.json"
+        self.demonstrations = self.root / "demonstrations.json"
+        self.rounds_csv = self.root / "rounds.csv"
+        self.tensorboard = self.root / "tb"
+        self.snapshots = self.root / "snapshots"
+        self.checkpoints = self.root / "checkpoint"
+        self.latest = self.checkpoints / "latest.json"
+        self.policy = self.root / "policy.npz"
+
+    def snapshot(self, index: int) -> Path:
+        """The exported policy file of snapshot ``index`` (0 = initial policy)."""
+        return self.snapshots / f"policy_{index:03d}.npz"
+
+    def snapshot_indices(self) -> list[int]:
+        """Indices of the snapshots on disk, ascending."""
+        return sorted(int(p.stem.split("_")[1]) for p in self.snapshots.glob("policy_*.npz"))
+
+    def checkpoint_dir(self, round_: int) -> Path:
+        return self.checkpoints / f"round_{round_:05d}"
+
+    def latest_checkpoint(self) -> tuple[int, Path] | None:
+        """(round to resume at, checkpoint directory) of the newest complete checkpoint, if any."""
+        if not self.latest.is_file():
+            return None
+        info = json.loads(self.latest.read_text())
+        path = self.checkpoints / info["dir"]
+        return (int(info["round"]), path) if path.is_dir() else None
+
+    def commit_checkpoint(self, round_: int) -> None:
+        """Point ``latest.json`` at round ``round_``'s (complete) checkpoint and drop older ones."""
+        tmp = self.latest.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"round": round_, "dir": self.checkpoint_dir(round_).name}) + "\n")
+        os.replace(tmp, self.latest)
+        for old in self.checkpoints.glob("round_*"):
+            if old.name != self.checkpoint_dir(round_).name:
+                shutil.rmtree(old, ignore_errors=True)
+
+
+def open_run(cfg: TrainConfig, *, overwrite: bool = False) -> RunFiles:
+    """Create or reopen ``cfg.out``: a new run, a resumable one with the same configuration, or a conflict.
+
+    Raises :class:`RunConflict` naming the differing fields when the directory holds a
+    run with another configuration (unless ``overwrite``, which deletes it).
+    """
+    files = RunFiles(cfg.out)
+    if files.config.is_file():
+        stored = TrainConfig.load(files.config)
+        diffs = [d for d in cfg.differences(stored) if d not in RESUMABLE_CHANGES]
+        if overwrite:
+            shutil.rmtree(files.root)
+        elif diffs:
+            raise RunConflict(f"{files.root} holds a run with a different configuration "
+                              f"(differs in {', '.join(diffs)}); use another --out or --overwrite")
+    elif overwrite and files.root.exists():
+        shutil.rmtree(files.root)
+    files.root.mkdir(parents=True, exist_ok=True)
+    files.snapshots.mkdir(exist_ok=True)
+    files.checkpoints.mkdir(exist_ok=True)
+    cfg.save(files.config)
+    return files
+
+
+def snapshot_rounds(rounds: int, snapshots: int) -> list[int]:
+    """The rounds (1-based counts of finished rounds) after which snapshots 1..S are taken.
+
+    Evenly spaced, the last after the final round; with fewer rounds than snapshots,
+    one after every round.
+    """
+    s = min(snapshots, rounds)
+    return sorted({int(np.ceil(i * rounds / s)) for i in range(1, s + 1)})
+
+
+class RoundLog:
+    """Per-round metrics to ``rounds.csv`` and TensorBoard (``tb/``), continued across resumes.
+
+    Args:
+        files: the run directory.
+        columns: CSV columns after ``round``.
+        start_round: rounds already done; CSV rows of later rounds (from an interrupted
+            attempt past the last checkpoint) are dropped.
+    """
+
+    def __init__(self, files: RunFiles, *, columns: Sequence[str], start_round: int):
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.path = files.rounds_csv
+        self.columns = ["round", *columns]
+        rows = []
+        if start_round and self.path.is_file():
+            with open(self.path, newline="") as fh:
+                rows = [r for r in csv.DictReader(fh) if int(r["round"]) < start_round]
+        with open(self.path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=self.columns)
+            writer.writeheader()
+            writer.writerows(rows)
+        self._tb = SummaryWriter(str(files.tensorboard), purge_step=None)
+
+    def write(self, round_: int, values: Mapping[str, float], *, step: int) -> None:
+        """Append round ``round_`` (0-based) and log the values to TensorBoard at ``step`` (timesteps)."""
+        with open(self.path, "a", newline="") as fh:
+            csv.DictWriter(fh, fieldnames=self.columns).writerow(
+                {"round": round_, **{k: _fmt(values.get(k)) for k in self.columns[1:]}})
+        for k, v in values.items():
+            if v is not None and np.isfinite(v):
+                self._tb.add_scalar(k.replace("_", "/", 1) if "_" in k else k, float(v), step)
+        self._tb.flush()
+
+    def close(self) -> None:
+        self._tb.close()
+
+
+def _fmt(v) -> str:
+    return "" if v is None else f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def read_rounds(path: str | Path) -> list[dict[str, float]]:
+    """The rows of a ``rounds.csv`` with numeric values."""
+    with open(path, newline="") as fh:
+        return [{k: float(v) if v != "" else float("nan") for k, v in row.items()} for row in csv.DictReader(fh)]

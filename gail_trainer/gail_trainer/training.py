@@ -1,0 +1,151 @@
+"""Pieces shared by the GAIL and PPO runs: env, PPO model, snapshots, checkpoints, the round loop.
+
+Both runs are a sequence of ``cfg.rounds`` rounds; a round collects
+``cfg.rollout_episodes`` episodes of every env and updates the policy once (GAIL
+also updates its discriminator). :class:`RoundRunner` takes the snapshots on the
+schedule of :func:`~gail_trainer.run_files.snapshot_rounds`, writes a checkpoint
+with each, and on a restart resumes at the newest checkpoint.
+"""
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+import torch as th
+from stable_baselines3 import PPO
+from tqdm import tqdm
+
+from .config import TrainConfig
+from .export import export_policy
+from .networks import policy_kwargs
+from .run_files import RoundLog, RunFiles, snapshot_rounds
+from .sim_backend import LocalSim, SimBackend
+from .swarm_task import SwarmTask, mission_arena
+from .swarm_vec_env import SwarmVecEnv
+
+
+def make_backend(cfg: TrainConfig) -> SimBackend:
+    """The in-process backend of ``cfg`` (one shard of ``cfg.envs`` envs)."""
+    arena = mission_arena(cfg.mission, cfg.arena or None)
+    return LocalSim(arena, shards=(cfg.envs,), n_robots=cfg.robots, physics_dt=cfg.physics_dt,
+                    control_period=cfg.control_period)
+
+
+def make_env(cfg: TrainConfig, backend: SimBackend | None = None) -> SwarmVecEnv:
+    """The agent-slot VecEnv of ``cfg`` over ``backend`` (default: in-process)."""
+    backend = backend or make_backend(cfg)
+    if (backend.n_envs, backend.n_robots) != (cfg.envs, cfg.robots):
+        raise ValueError(f"envs: the simulator backend has {backend.n_envs} envs x {backend.n_robots} robots, "
+                         f"the configuration {cfg.envs} x {cfg.robots}")
+    if abs(backend.control_period - cfg.control_period) > 1e-9:
+        raise ValueError(f"control_period: the simulator steps {backend.control_period} s, "
+                         f"the configuration {cfg.control_period} s")
+    bounds = mission_arena(cfg.mission, cfg.arena or None).bounds
+    task = SwarmTask(mission=cfg.mission, backend=backend, episode_seconds=cfg.episode_seconds, bounds=bounds)
+    return SwarmVecEnv(task, seed=cfg.seed)
+
+
+def make_ppo(cfg: TrainConfig, env: SwarmVecEnv) -> PPO:
+    """SB3 PPO with the decentralised SwarmGAIL policy (local observation only)."""
+    return PPO("MlpPolicy", env, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
+               learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
+               clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=cfg.seed, device="cpu", verbose=0,
+               policy_kwargs=policy_kwargs(cfg.policy_hidden, log_std_init=cfg.log_std_init))
+
+
+def snapshot_metadata(cfg: TrainConfig, index: int, round_: int, timesteps: int) -> dict:
+    return {"mission": cfg.mission, "algo": cfg.algo, "run": str(cfg.out), "seed": cfg.seed, "snapshot": index,
+            "round": round_, "timesteps": timesteps}
+
+
+class RoundRunner:
+    """Runs rounds ``start..cfg.rounds`` with snapshots, checkpoints, a CSV/TensorBoard log and a progress bar.
+
+    Args:
+        cfg: the run's configuration.
+        files: its directory.
+        model: the PPO model (the generator).
+        env: the agent-slot env the model trains in (the unwrapped :class:`SwarmVecEnv`).
+        columns: metric names each round reports.
+        extra_state: ``() -> dict`` of additional torch-serialisable state to checkpoint.
+        progress: show a tqdm progress bar.
+    """
+
+    def __init__(self, *, cfg: TrainConfig, files: RunFiles, model: PPO, env: SwarmVecEnv, columns: list[str],
+                 extra_state: Callable[[], dict] = dict, progress: bool = True):
+        self.cfg, self.files, self.model, self.env = cfg, files, model, env
+        self.extra_state = extra_state
+        self.schedule = snapshot_rounds(cfg.rounds, cfg.snapshots)
+        self.start_round = 0
+        self._resume_episode: int | None = None
+        self.elapsed = 0.0
+        self.columns = ["timesteps", "seconds", "mission_return_mean", "mission_return_std", *columns]
+        self.progress = progress
+
+    # ------------------------------------------------------------ checkpoints
+
+    def restore(self, model_loader: Callable[[Path], PPO]) -> dict:
+        """Load the newest checkpoint if there is one; returns its extra state ({} if none)."""
+        latest = self.files.latest_checkpoint()
+        if latest is None:
+            return {}
+        self.start_round, path = latest
+        self.model = model_loader(path / "ppo.zip")
+        state = th.load(path / "trainer.pt", weights_only=False)
+        th.set_rng_state(state["torch_rng"])
+        np.random.set_state(state["numpy_rng"])
+        self._resume_episode = int(state["episode"])
+        self.elapsed = float(state["elapsed"])
+        return state.get("extra", {})
+
+    def checkpoint(self, round_: int) -> None:
+        path = self.files.checkpoint_dir(round_)
+        path.mkdir(parents=True, exist_ok=True)
+        self.model.save(path / "ppo.zip")
+        th.save({"torch_rng": th.get_rng_state(), "numpy_rng": np.random.get_state(), "episode": self.env.episodes - 1,
+                 "elapsed": self.elapsed, "round": round_, "extra": self.extra_state()}, path / "trainer.pt")
+        self.files.commit_checkpoint(round_)
+
+    def snapshot(self, index: int, round_: int) -> Path:
+        meta = snapshot_metadata(self.cfg, index, round_, int(self.model.num_timesteps))
+        return export_policy(self.model.policy, self.files.snapshot(index), meta)
+
+    # ------------------------------------------------------------------ loop
+
+    def run(self, train_round: Callable[[], Mapping[str, float]]) -> Path:
+        """Call ``train_round()`` (-> the round's metrics) for the remaining rounds; export the final policy."""
+        cfg, files = self.cfg, self.files
+        if self.start_round == 0:
+            self.snapshot(0, 0)
+        if self._resume_episode is not None:  # the episode in progress at the checkpoint restarts
+            self.env.episodes = self._resume_episode
+        log = RoundLog(files, columns=self.columns, start_round=self.start_round)
+        bar = tqdm(total=cfg.rounds, initial=self.start_round, desc=f"{cfg.algo} {cfg.mission}", unit="round",
+                   disable=not self.progress, dynamic_ncols=True)
+        try:
+            for r in range(self.start_round, cfg.rounds):
+                t0 = time.perf_counter()
+                self.env.pop_returns()
+                metrics = dict(train_round())
+                returns = np.asarray(self.env.pop_returns())
+                self.elapsed += time.perf_counter() - t0
+                metrics.update(timesteps=int(self.model.num_timesteps), seconds=self.elapsed,
+                               mission_return_mean=float(returns.mean()) if returns.size else None,
+                               mission_return_std=float(returns.std()) if returns.size else None)
+                log.write(r, metrics, step=int(self.model.num_timesteps))
+                done = r + 1
+                if done in self.schedule:
+                    self.snapshot(self.schedule.index(done) + 1, done)
+                    self.checkpoint(done)
+                bar.update(1)
+                bar.set_postfix({k: f"{metrics[k]:.3g}" for k in ("mission_return_mean", "disc_acc")
+                                 if metrics.get(k) is not None})
+        finally:
+            bar.close()
+            log.close()
+        final = self.files.snapshot(len(self.schedule))
+        meta = json.loads(final.with_suffix(".json").read_text())["metadata"]
+        return export_policy(self.model.policy, files.policy, meta)
