@@ -15,8 +15,6 @@ from pathlib import Path
 import numpy as np
 from imitation.data.types import TrajectoryWithRew
 
-from feature_aggregator.joint_obs import joint_obs
-
 from .spaces import to_normalized
 
 
@@ -40,30 +38,11 @@ class Demonstrations:
         return sum(len(t.acts) for t in self.trajectories)
 
 
-def rollout_trajectories(*, obs: np.ndarray, features: np.ndarray, acts: np.ndarray,
-                         rewards: np.ndarray) -> list[TrajectoryWithRew]:
-    """Trajectories of every (rollout, robot) of rollout arrays.
-
-    obs: (T+1, E, N, 10) local observations; features: (T+1, E, 23); acts: (T, E, N, 2)
-    physical (v m/s, w rad/s) mean commands; rewards: (T, E). Returns E*N trajectories,
-    env-major (robot i of rollout e at index e*N + i).
-    """
-    obs, features, acts, rewards = (np.asarray(a) for a in (obs, features, acts, rewards))
-    t1, e, n = obs.shape[:3]
-    if features.shape[:2] != (t1, e) or acts.shape[:3] != (t1 - 1, e, n) or rewards.shape != (t1 - 1, e):
-        raise ValueError(f"rollout arrays disagree: obs {obs.shape}, features {features.shape}, acts {acts.shape}, "
-                         f"rewards {rewards.shape} (need (T+1,E,N,10), (T+1,E,23), (T,E,N,2), (T,E))")
-    joint = joint_obs(obs, features)
-    norm = to_normalized(acts)
-    return [TrajectoryWithRew(obs=joint[:, k, i], acts=norm[:, k, i], infos=None, terminal=True,
-                              rews=rewards[:, k].astype(np.float32))
-            for k in range(e) for i in range(n)]
-
-
 def from_rollout(rollout, *, source: str, names: Sequence[str] = ()) -> Demonstrations:
-    """Demonstrations from one rollout object with ``obs``, ``features``, ``acts``, ``rewards`` arrays."""
-    trajs = rollout_trajectories(obs=rollout.obs, features=rollout.features, acts=rollout.acts,
-                                 rewards=rollout.rewards)
+    """Demonstrations from one :class:`swarm_behaviors.rollout.Rollout` (actions normalised as the policy acts)."""
+    from swarmgail.bags import rollout_to_trajectories
+
+    trajs = rollout_to_trajectories(rollout, action_map=to_normalized)
     return Demonstrations(trajectories=tuple(trajs), returns=tuple(np.asarray(rollout.rewards).sum(0).tolist()),
                           source=source, names=tuple(names), seeds=tuple(getattr(rollout, "seeds", ())))
 

@@ -25,13 +25,13 @@ import numpy as np
 from swarm_sim_node.arena import Arena
 from swarm_sim_node.robot_model import OBS_LABELS
 
-from .rollouts import PolicyRollout
+from swarm_behaviors.rollout import Rollout
 
 BUMPER = OBS_LABELS.index("bumper")
 _COLOR = slice(OBS_LABELS.index("ground_gray"), OBS_LABELS.index("ground_black") + 1)
 
 
-def write_rollout_bag(path: str | Path, rollout: PolicyRollout, env: int, *, arena: Arena, control_period: float,
+def write_rollout_bag(path: str | Path, rollout: Rollout, env: int, *, arena: Arena, control_period: float,
                       physics_dt: float, source: str = "ppo", extra: dict | None = None) -> Path:
     """Write episode ``env`` of ``rollout`` as the bag directory ``path`` (which must not exist)."""
     from geometry_msgs.msg import PoseStamped, Twist

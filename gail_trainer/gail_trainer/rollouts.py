@@ -7,44 +7,19 @@ only ``local``), :func:`sb3_actor` an SB3 model acting on the joint observation.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from feature_aggregator.joint_obs import joint_obs
 from swarm_sim_node.arena import Arena
 from swarm_sim_node.robot_model import clamp_action
+from swarm_behaviors.rollout import Rollout
 
 from .sim_backend import LocalSim
 from .spaces import to_physical
 from .swarm_task import EPISODE_SECONDS, SwarmTask
 
 Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
-
-
-@dataclass(frozen=True)
-class PolicyRollout:
-    """E episodes of T control steps; step t's ``acts`` pair with step t's ``obs``/``features``."""
-
-    obs: np.ndarray
-    """Local observations (T+1, E, N, 10) float32."""
-    features: np.ndarray
-    """Swarm features (T+1, E, 23) float64."""
-    acts: np.ndarray
-    """Commands held over each control period (T, E, N, 2), (v m/s, w rad/s), clamped to the limits."""
-    rewards: np.ndarray
-    """Mission reward of each step (T, E)."""
-    pos: np.ndarray
-    """Positions (T+1, E, N, 2) m."""
-    theta: np.ndarray
-    """Headings (T+1, E, N) rad."""
-    seeds: tuple[int, ...]
-    """Spawn seed of each episode's env."""
-
-    @property
-    def returns(self) -> np.ndarray:
-        """Mission return (sum of the step rewards) of each episode, (E,)."""
-        return self.rewards.sum(axis=0)
 
 
 def runtime_actor(policy: Callable[[np.ndarray], np.ndarray]) -> Actor:
@@ -63,7 +38,7 @@ def sb3_actor(model, *, deterministic: bool = True) -> Actor:
 
 def run_policy(act: Actor, *, arena: Arena, seeds: Sequence[int], n_robots: int = 3,
                episode_seconds: float = EPISODE_SECONDS, control_period: float = 1.0,
-               physics_dt: float = 0.1) -> PolicyRollout:
+               physics_dt: float = 0.1) -> Rollout:
     """Run one episode per seed with ``act``; env e spawns from ``seeds[e]`` as ``rollout_script`` does."""
     seeds = tuple(int(s) for s in seeds)
     backend = LocalSim(arena, shards=(len(seeds),), n_robots=n_robots, physics_dt=physics_dt,
@@ -78,5 +53,6 @@ def run_policy(act: Actor, *, arena: Arena, seeds: Sequence[int], n_robots: int 
         p, th = backend.poses()
         for lst, v in ((obs_l, local), (feat_l, feats), (act_l, cmd), (rew_l, rewards), (pos_l, p), (theta_l, th)):
             lst.append(v)
-    return PolicyRollout(obs=np.stack(obs_l), features=np.stack(feat_l), acts=np.stack(act_l),
-                         rewards=np.stack(rew_l), pos=np.stack(pos_l), theta=np.stack(theta_l), seeds=seeds)
+    return Rollout(obs=np.stack(obs_l), features=np.stack(feat_l), acts=np.stack(act_l), rewards=np.stack(rew_l),
+                   pos=np.stack(pos_l), theta=np.stack(theta_l), seeds=seeds, mission=arena.mission,
+                   control_period=control_period)

@@ -47,6 +47,7 @@ from swarm_behaviors.rollout import Rollout, rollout_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.robot_model import BLACK, GRAY, WHITE, clamp_action
+from swarm_sim_node.ros_messages import quaternion_to_yaw
 
 from . import topics as T
 from .errors import BagError
@@ -177,12 +178,21 @@ def bag_rollout(path: str | Path | Bag, *, n_rollouts: int = 5, seed: int | None
                           physics_dt=s.physics_dt, mission=s.mission)
 
 
-def rollout_to_trajectories(rollout: Rollout) -> list[TrajectoryWithRew]:
-    """One trajectory per (rollout, robot), env-major: joint obs (T+1, 33), physical acts (T, 2), rewards (T,)."""
-    joint = joint_obs(rollout.obs, rollout.features)
-    acts = np.asarray(rollout.acts, dtype=np.float32)
-    rews = np.asarray(rollout.rewards, dtype=np.float32)
-    e, n = rollout.obs.shape[1:3]
+def rollout_to_trajectories(rollout: Rollout, *, action_map=None) -> list[TrajectoryWithRew]:
+    """One trajectory per (rollout, robot), env-major (robot i of rollout e at e*N + i).
+
+    Joint obs (T+1, 33), acts (T, 2) physical (v m/s, w rad/s) or ``action_map(acts)``
+    (the trainer passes its normalisation), rewards (T,) of the robot's env.
+    """
+    obs, features, acts, rewards = (np.asarray(a) for a in (rollout.obs, rollout.features, rollout.acts,
+                                                             rollout.rewards))
+    t1, e, n = obs.shape[:3]
+    if features.shape[:2] != (t1, e) or acts.shape[:3] != (t1 - 1, e, n) or rewards.shape != (t1 - 1, e):
+        raise ValueError(f"rollout arrays disagree: obs {obs.shape}, features {features.shape}, acts {acts.shape}, "
+                         f"rewards {rewards.shape} (need (T+1,E,N,10), (T+1,E,23), (T,E,N,2), (T,E))")
+    joint = joint_obs(obs, features)
+    acts = np.asarray(acts if action_map is None else action_map(acts), dtype=np.float32)
+    rews = rewards.astype(np.float32)
     return [TrajectoryWithRew(obs=joint[:, k, i], acts=acts[:, k, i], infos=None, terminal=True, rews=rews[:, k])
             for k in range(e) for i in range(n)]
 
@@ -194,10 +204,6 @@ def bag_rollouts(path: str | Path | Bag, *, n_rollouts: int = 5, seed: int | Non
 
 
 # ------------------------------------------------------- recorded topics
-
-def _yaw(q) -> float:
-    return float(np.arctan2(2.0 * (q.w * q.z + q.x * q.y), q.w * q.w + q.x * q.x - q.y * q.y - q.z * q.z))
-
 
 def _stamped(bag: Bag, topic: str, grid: np.ndarray, tol: int, read) -> np.ndarray:
     """Values (K, ...) of the messages of ``topic`` whose header stamp is within ``tol`` ns of each grid time."""
@@ -265,7 +271,7 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
     physics = grid[:-1, None] + dt * np.arange(substeps)[None, :]  # (T, S) starts of the physics steps
     for i in range(n):
         pose = _stamped(bag, T.robot_topic(i, "pose"), grid, dt // 2,
-                        lambda m: (m.pose.position.x, m.pose.position.y, _yaw(m.pose.orientation)))
+                        lambda m: (m.pose.position.x, m.pose.position.y, quaternion_to_yaw(m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)))
         pos[:, i], theta[:, i] = pose[:, :2], pose[:, 2]
         speed[:, i] = np.abs(_stamped(bag, T.robot_topic(i, "odom"), grid, dt // 2,
                                       lambda m: m.twist.twist.linear.x))
