@@ -9,14 +9,11 @@ answer. ``--dry-run`` prints the JSON and the equivalent ``ros2 topic pub --once
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_beacons
 
-from swarmgail.command_client import EXIT_REJECTED, send
-from swarmgail.ros2_cli import ros2_pub_line
-from swarmgail.ros_env import apply_ros_defaults
+from swarmgail.command_client import EXIT_REJECTED, publish_message
 
 
 def parse_beacon(text: str) -> dict:
@@ -66,12 +63,5 @@ def run(args: argparse.Namespace) -> int:
     except CommandError as exc:
         print(f"rejected: {exc}", file=sys.stderr)
         return EXIT_REJECTED
-    text = json.dumps(message)
-    if args.dry_run:
-        print(text)
-        print(ros2_pub_line(topics.BEACONS, text))
-        return 0
-    apply_ros_defaults()
-    reply = send(topics.BEACONS, text, kind="beacons", command_id=None, timeout=args.timeout)
-    print(reply.text(), file=sys.stdout if reply.exit_code == 0 else sys.stderr)
-    return reply.exit_code
+    return publish_message(topics.BEACONS, message, kind="beacons", command_id=None,
+                           timeout=args.timeout, dry_run=args.dry_run)

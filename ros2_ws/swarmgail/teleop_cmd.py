@@ -9,16 +9,13 @@ accepted, 1 rejected (locally or by the node), 2 no behaviours node answered.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 
 from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_command
 
-from swarmgail.command_client import EXIT_REJECTED, send
-from swarmgail.ros2_cli import ros2_pub_line
-from swarmgail.ros_env import apply_ros_defaults
+from swarmgail.command_client import EXIT_REJECTED, publish_message
 
 
 def parse_robots(text: str):
@@ -76,12 +73,5 @@ def run(args: argparse.Namespace) -> int:
     except CommandError as exc:
         print(f"rejected: {exc}", file=sys.stderr)
         return EXIT_REJECTED
-    text = json.dumps(command)
-    if args.dry_run:
-        print(text)
-        print(ros2_pub_line(topics.COMMAND, text))
-        return 0
-    apply_ros_defaults()
-    reply = send(topics.COMMAND, text, kind="command", command_id=command["id"], timeout=args.timeout)
-    print(reply.text(), file=sys.stdout if reply.exit_code == 0 else sys.stderr)
-    return reply.exit_code
+    return publish_message(topics.COMMAND, command, kind="command", command_id=command["id"],
+                           timeout=args.timeout, dry_run=args.dry_run)
