@@ -25,7 +25,7 @@ import numpy as np
 from swarm_sim_node.batch import env_mask_array
 from swarm_sim_node.arena import Arena, spawn_ok
 from swarm_sim_node.robot_model import (
-    BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, RADIUS, SECTOR_WIDTH, V_MAX, W_MAX, WHITE, clamp_action,
+    BLACK, GRAY, LIDAR_RANGE, N_SECTORS, RADIUS, SECTOR_WIDTH, V_MAX, WHITE, clamp_action,
 )
 
 PROJECTION_ITERATIONS = 4

@@ -100,27 +100,18 @@ class McapScan:
     orphans: int = 0
 
 
+_RECORDS = {Opcode.HEADER: Header, Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.CHUNK: Chunk,
+            Opcode.METADATA: Metadata, Opcode.CHUNK_INDEX: ChunkIndex, Opcode.STATISTICS: Statistics,
+            Opcode.FOOTER: Footer}
+"""MCAP records this reader decodes (besides messages); others are skipped."""
+
+
 def _parse(opcode: int, body: bytes):
     stream = ReadDataStream(BytesIO(body))
-    if opcode == Opcode.HEADER:
-        return Header.read(stream)
-    if opcode == Opcode.SCHEMA:
-        return Schema.read(stream)
-    if opcode == Opcode.CHANNEL:
-        return Channel.read(stream)
     if opcode == Opcode.MESSAGE:
         return Message.read(stream, len(body))
-    if opcode == Opcode.CHUNK:
-        return Chunk.read(stream)
-    if opcode == Opcode.METADATA:
-        return Metadata.read(stream)
-    if opcode == Opcode.CHUNK_INDEX:
-        return ChunkIndex.read(stream)
-    if opcode == Opcode.STATISTICS:
-        return Statistics.read(stream)
-    if opcode == Opcode.FOOTER:
-        return Footer.read(stream)
-    return None
+    record = _RECORDS.get(opcode)
+    return record.read(stream) if record is not None else None
 
 
 def scan_mcap(path: str | Path) -> McapScan:
