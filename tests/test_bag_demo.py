@@ -19,7 +19,7 @@ from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from swarm_behaviors.missions import demo_script
 from swarm_behaviors.rollout import rollout_script
-from swarm_sim_node.robot_model import OBS_LABELS
+from swarm_sim_node.robot_model import LIDAR_RANGE, OBS_LABELS, RADIUS, SECTOR_WIDTH
 from swarm_sim_node.scan import sectors_from_scan
 from swarmgail.bags import topics as T
 from swarmgail.bags.reader import read_bag
@@ -79,9 +79,11 @@ def test_recorded_topics_match_what_the_nodes_published(foraging_bag):
     np.testing.assert_array_equal(rec.obs[0], direct.obs[0])
 
     # lidar rebuilt from the poses == the simulator's scan reduced to sectors, within the 1 deg beam
-    # spacing: the same distances (1 cm), in the same sectors except for a robot right on a boundary
+    # spacing (1 cm), sector by sector, except where a robot's bearing lies within a beam spacing
+    # of a sector boundary: there the scan may file it in the neighbouring sector (where it can
+    # also be hidden behind a nearer robot), so only the distances seen are compared
     t0, cp = episode_start_ns(bag), int(bag.session.control_period * 1e9)
-    same_sector = []
+    ambiguous = []
     for i in range(3):
         scans = {}
         for m in bag.on(T.robot_topic(i, "scan")):
@@ -91,9 +93,19 @@ def test_recorded_topics_match_what_the_nodes_published(foraging_bag):
             scan = scans[t0 + k * cp]
             sectors = sectors_from_scan(np.array(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_max)
             rebuilt = rec.obs[k, 0, i, LIDAR]
-            np.testing.assert_allclose(np.sort(rebuilt), np.sort(sectors), atol=0.01, err_msg=f"robot {i} step {k}")
-            same_sector.append(np.abs(rebuilt - sectors) <= 0.01)
-    assert np.mean(same_sector) >= 0.95
+            offset = np.delete(rec.pos[k, 0] - rec.pos[k, 0, i], i, axis=0)
+            surface = np.linalg.norm(offset, axis=1) - RADIUS
+            bearing = (np.arctan2(offset[:, 1], offset[:, 0]) - rec.theta[k, 0, i]) % (2 * np.pi)
+            to_boundary = np.abs((bearing + SECTOR_WIDTH / 2) % SECTOR_WIDTH - SECTOR_WIDTH / 2)
+            seen = surface < LIDAR_RANGE
+            ambiguous.append(bool((seen & (to_boundary < abs(scan.angle_increment))).any()))
+            if not ambiguous[-1]:
+                np.testing.assert_allclose(rebuilt, sectors, atol=0.01, err_msg=f"robot {i} step {k}")
+                continue
+            for reading in (rebuilt, sectors):
+                near = reading[reading < LIDAR_RANGE]
+                assert (np.abs(near[:, None] - surface[None]).min(1) <= 0.01).all(), (i, k, reading, surface)
+    assert np.mean(ambiguous) <= 0.1, ambiguous
 
     # the feature core on the rebuilt positions, speeds and colours == the aggregator's messages
     features = SwarmFeatures(n_envs=1, n_robots=3, bounds=bag.session.arena_object().bounds)

@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
+from swarm_sim_node.robot_model import RADIUS
 from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
 
 pytestmark = pytest.mark.ros
@@ -62,6 +64,19 @@ def settle(probe, seconds: float = 1.0) -> np.ndarray:
         before = now
 
 
+def fresh_start(probe) -> np.ndarray:
+    """Every robot stopped with the arena's beacons, then respawned with the next seed; the new positions.
+
+    Each test starts here, so none inherits a jam another left behind.
+    """
+    assert probe.call("/swarm_behaviors/reset", Trigger).success
+    assert probe.call("/swarm_sim/reset", Trigger).success
+    for i in range(ROBOTS):
+        probe.clear(f"/vicon/robot_{i}/robot_{i}")
+    wait_until(lambda: all(probe.received(f"/vicon/robot_{i}/robot_{i}") for i in range(ROBOTS)), 30, "new poses")
+    return settle(probe, 0.3)
+
+
 def test_come_makes_the_robots_converge_on_the_target(swarm):
     probe = swarm
     target = np.array([-1.2, 1.2])
@@ -75,16 +90,37 @@ def test_come_makes_the_robots_converge_on_the_target(swarm):
 
 
 def test_a_beacon_switches_the_robots_that_enter_it(swarm):
+    """Robots whose centre went into the circle stop there; the others carry on with their command.
+
+    Which robots enter depends on the spawn and on collisions on the way (a robot stopped at
+    the rim can deflect one behind it, or wedge it), so the test reads each robot's path from
+    the pose topic and judges it by that. The node acts at 10 Hz on poses published at 10 Hz,
+    so a robot counts as having entered only if its centre was 3 cm inside the circle. A robot
+    that did not enter ends at the target or held up against a stopped one, never stopped in
+    the open.
+    """
     probe = swarm
-    center, radius = np.array([0.0, 0.0]), 0.6
+    start = fresh_start(probe)
+    target = np.array([1.2, -1.2])
+    center = (start.mean(0) + target) / 2  # across the swarm's way to the target
+    radius = 0.6
     done = swarmgail("beacon", "set", "--beacon", f"{center[0]},{center[1]},{radius},stop")
     assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr
-    target = np.array([1.2, -1.2])  # straight through the beacon from the previous cluster
-    done = swarmgail("teleop", "come", "--robots", "all", "--target=1.2,-1.2")
+    for i in range(ROBOTS):
+        probe.clear(f"/vicon/robot_{i}/robot_{i}")
+    done = swarmgail("teleop", "come", "--robots", "all", f"--target={target[0]},{target[1]}")
     assert done.returncode == 0, done.stdout + done.stderr
     end = settle(probe)
-    assert (np.linalg.norm(end - center, axis=1) <= radius + 0.05).all(), end
-    assert (np.linalg.norm(end - target, axis=1) > 1.0).all(), end
+    closest = np.array([np.linalg.norm(np.array(probe.received(f"/vicon/robot_{i}/robot_{i}")) - center, axis=1).min()
+                        for i in range(ROBOTS)])
+    entered, passed = closest < radius - 0.03, closest > radius
+    assert entered.any(), closest
+    assert (np.linalg.norm(end[entered] - center, axis=1) <= radius + 0.05).all(), (closest, end)
+    assert (np.linalg.norm(end[entered] - target, axis=1) > 1.0).all(), (closest, end)
+    gap = np.linalg.norm(end[:, None] - end[None], axis=-1)
+    held_up = (gap[passed][:, entered] < 2 * RADIUS + 0.05).any(1)
+    arrived = np.linalg.norm(end[passed] - target, axis=1) < 0.6
+    assert (arrived | held_up).all(), (closest, end)
     done = swarmgail("beacon", "clear")
     assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr
 
@@ -107,6 +143,7 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
         ('{"beacons": "all"}', "beacons: must be a list"),
         ("\u0000\ufffd", "data: not valid JSON"),
     ]
+    fresh_start(probe)
     commands = probe.publisher("/swarm/command", String)
     beacons = probe.publisher("/swarm/beacons", String)
     probe.clear("/swarm/command_status")
