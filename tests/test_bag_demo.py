@@ -35,7 +35,7 @@ DURATION = 10.0
 def foraging_bag(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo") / "foraging"
     result = subprocess.run([sys.executable, "-m", "swarmgail.cli", "demo", "--mission", "foraging", "--out", str(out),
-                             "--seed", "4", "--duration", str(DURATION), "--scan", "--rate-factor", "4"],
+                             "--seed", "4", "--duration", str(DURATION), "--scan", "--rate-factor", "2"],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "wrote" in result.stdout

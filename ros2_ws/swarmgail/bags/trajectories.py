@@ -22,8 +22,9 @@ happened over DDS, sampled at ``t_k = episode_start + k * control_period``:
 positions and headings from the ``/vicon`` poses stamped ``t_k``, speed from the
 odometry stamped ``t_k``, the 5 lidar sectors from all robots' poses with the
 engine's own sensor code (``SwarmSim.set_state`` then ``lidar()``), ground colour
-from the last ``/robot_i/ground_color`` message received by ``t_k`` (+ half a physics
-step), bumper = any contact reported in the period, features = the last
+looked up in the session's arena at those poses (as the simulator computes its
+``/robot_i/ground_color`` and the aggregator reads colours by default; a real robot has
+no colour topic), bumper = any contact reported in the period, features = the last
 ``/swarm/features`` message received by ``t_k`` + half a control period, reward of
 step k = the ``/swarm/reward`` message of ``t_{k+1}``, and the action = the
 zero-order-hold mean over the period's physics steps of the robot's last received
@@ -265,7 +266,6 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
     pos = np.empty((n_steps + 1, n, 2))
     theta = np.empty((n_steps + 1, n))
     speed = np.empty((n_steps + 1, n))
-    color = np.empty((n_steps + 1, n), dtype=np.uint8)
     bumper = np.zeros((n_steps + 1, n), dtype=bool)
     acts = np.empty((n_steps, n, 2))
     physics = grid[:-1, None] + dt * np.arange(substeps)[None, :]  # (T, S) starts of the physics steps
@@ -275,8 +275,6 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
         pos[:, i], theta[:, i] = pose[:, :2], pose[:, 2]
         speed[:, i] = np.abs(_stamped(bag, T.robot_topic(i, "odom"), grid, dt // 2,
                                       lambda m: m.twist.twist.linear.x))
-        times, values = _logged(bag, T.robot_topic(i, "ground_color"), lambda m: m.data)
-        color[:, i] = _last_by(times, values, grid + dt // 2, cp, f"ground colour of robot_{i}", bag)
         times, values = _logged(bag, T.robot_topic(i, "bumper"), lambda m: m.data)
         hit = np.array(values, dtype=bool)
         windows = np.searchsorted(times, np.concatenate(([grid[0] - dt // 2], grid + dt // 2)), side="right")
@@ -288,7 +286,7 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
     sim = SwarmSim(arena, n_envs=n_steps + 1, n_robots=n, physics_dt=s.physics_dt, control_period=s.control_period)
     sim.set_state(pos, theta)
     lidar = sim.lidar()
-    ground = color[..., None] == np.array([GRAY, WHITE, BLACK], dtype=np.uint8)
+    ground = sim.ground_color()[..., None] == np.array([GRAY, WHITE, BLACK], dtype=np.uint8)
     obs = np.concatenate((speed[..., None], lidar, ground, bumper[..., None]), axis=-1, dtype=np.float32)
 
     times, values = _logged(bag, T.FEATURES, lambda m: np.asarray(m.data, dtype=np.float64))
