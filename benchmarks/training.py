@@ -40,7 +40,7 @@ def _isolate_ros() -> None:
 def _demonstrations(cfg):
     from gail_trainer.demonstrations import from_rollout
     from gail_trainer.swarm_task import mission_arena
-    from swarm_behaviors.rollout import rollout_script
+    from gail_trainer.rollouts import rollout_script
     from swarm_behaviors.script import load_script
     from swarmgail import MISSION_DIR
 

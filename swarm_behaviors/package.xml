@@ -7,7 +7,6 @@
   <maintainer email="swarmgail@example.org">SwarmGAIL developers</maintainer>
   <license>MIT</license>
   <exec_depend>swarm_sim_node</exec_depend>
-  <exec_depend>feature_aggregator</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -18,7 +18,7 @@ import pytest
 from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from swarm_behaviors.missions import demo_script
-from swarm_behaviors.rollout import rollout_script
+from gail_trainer.rollouts import rollout_script
 from swarm_sim_node.robot_model import LIDAR_RANGE, OBS_LABELS, RADIUS, SECTOR_WIDTH
 from swarm_sim_node.scan import sectors_from_scan
 from swarmgail.bags import topics as T

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from feature_aggregator.rewards import MISSIONS
+from swarm_sim_node.missions import MISSIONS
 from swarm_behaviors.missions import demo_script
-from swarm_behaviors.rollout import rollout_script
+from gail_trainer.rollouts import rollout_script
 from swarmgail import BAG_DIR
 from swarmgail.bags import topics as T
 from swarmgail.bags.info import bag_info

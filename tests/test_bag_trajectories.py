@@ -21,7 +21,7 @@ from swarmgail.bags.session import Session, read_arena_file
 from swarmgail.bags.trajectories import bag_rollout, bag_rollouts, bag_script, load_demonstration
 from swarmgail.bags.writer import BagWriter
 from swarm_behaviors.commands import Command
-from swarm_behaviors.rollout import rollout_script
+from gail_trainer.rollouts import rollout_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
 
 SCRIPT = DemoScript(events=(

@@ -35,7 +35,8 @@ def swarm(tmp_path_factory):
         try:
             for i in range(ROBOTS):
                 probe.record(f"/vicon/robot_{i}/robot_{i}", PoseStamped,
-                             convert=lambda m: (m.pose.position.x, m.pose.position.y))
+                             convert=lambda m: (m.pose.position.x, m.pose.position.y,
+                                                  m.header.stamp.sec + m.header.stamp.nanosec * 1e-9))
             probe.record("/swarm/command_status", String, convert=lambda m: json.loads(m.data))
             wait_until(lambda: len(probe.received(f"/vicon/robot_{ROBOTS - 1}/robot_{ROBOTS - 1}")) > 0, 30, "poses")
             yield probe
@@ -44,7 +45,13 @@ def swarm(tmp_path_factory):
 
 
 def positions(probe) -> np.ndarray:
-    return np.array([probe.received(f"/vicon/robot_{i}/robot_{i}")[-1] for i in range(ROBOTS)])
+    """The latest position (N, 2) m of every robot."""
+    return np.array([probe.received(f"/vicon/robot_{i}/robot_{i}")[-1][:2] for i in range(ROBOTS)])
+
+
+def paths(probe) -> list[np.ndarray]:
+    """Every robot's poses received so far, (K_i, 3): x m, y m, stamp s of simulated time."""
+    return [np.array(probe.received(f"/vicon/robot_{i}/robot_{i}")) for i in range(ROBOTS)]
 
 
 def swarmgail(*args: str) -> subprocess.CompletedProcess:
@@ -110,13 +117,18 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
         probe.clear(f"/vicon/robot_{i}/robot_{i}")
     done = swarmgail("teleop", "come", "--robots", "all", f"--target={target[0]},{target[1]}")
     assert done.returncode == 0, done.stdout + done.stderr
-    end = settle(probe)
-    closest = np.array([np.linalg.norm(np.array(probe.received(f"/vicon/robot_{i}/robot_{i}")) - center, axis=1).min()
-                        for i in range(ROBOTS)])
+    # 30 s of simulated time: enough to cross the arena at full speed; a robot held up behind a
+    # stopped one keeps trying (it veers), so the robots need not all come to rest
+    t0 = min(p[0, 2] for p in paths(probe))
+    wait_until(lambda: min(p[-1, 2] for p in paths(probe)) >= t0 + 30.0, 120, "30 s of simulated time")
+    tracks = paths(probe)
+    end = np.array([p[-1, :2] for p in tracks])
+    closest = np.array([np.linalg.norm(p[:, :2] - center, axis=1).min() for p in tracks])
     entered, passed = closest < radius - 0.03, closest > radius
     assert entered.any(), closest
+    before = np.array([p[np.searchsorted(p[:, 2], p[-1, 2] - 2.0), :2] for p in tracks])
+    assert (np.linalg.norm(end - before, axis=1)[entered] < 0.01).all(), (closest, before, end)  # stopped
     assert (np.linalg.norm(end[entered] - center, axis=1) <= radius + 0.05).all(), (closest, end)
-    assert (np.linalg.norm(end[entered] - target, axis=1) > 1.0).all(), (closest, end)
     gap = np.linalg.norm(end[:, None] - end[None], axis=-1)
     held_up = (gap[passed][:, entered] < 2 * RADIUS + 0.05).any(1)
     arrived = np.linalg.norm(end[passed] - target, axis=1) < 0.6

@@ -52,6 +52,15 @@ def test_teleop_and_beacon_dry_runs_print_the_message_and_the_ros2_line(capsys):
     assert json.loads(capsys.readouterr().out.splitlines()[0]) == {"beacons": []}
 
 
+def test_negative_coordinates_need_no_equals_sign(capsys):
+    assert cli.main(["teleop", "come", "--target", "-1.2,0.5", "--id", "n", "--dry-run"]) == 0
+    assert json.loads(capsys.readouterr().out.splitlines()[0])["target"] == [-1.2, 0.5]
+    assert cli.main(["beacon", "set", "--beacon", "-1.3,0,0.5,come,-1,.5", "--dry-run"]) == 0
+    beacon = json.loads(capsys.readouterr().out.splitlines()[0])["beacons"][0]
+    assert beacon["center"] == [-1.3, 0.0] and beacon["target"] == [-1.0, 0.5]
+    assert cli.attach_negative_values(["--dry-run", "--", "-1"]) == ["--dry-run", "--", "-1"]
+
+
 def test_teleop_refuses_an_invalid_command_before_sending(capsys):
     assert cli.main(["teleop", "leave", "--robots", "all"]) == 1
     assert "target: missing" in capsys.readouterr().err
@@ -98,3 +107,11 @@ def test_ros_defaults_keep_the_users_settings():
     assert apply_ros_defaults({}) == {"ROS_DOMAIN_ID": DEFAULT_DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
     assert apply_ros_defaults(dict(mine)) == mine
+
+
+def test_a_clock_ahead_of_what_our_simulator_can_have_reached_is_foreign():
+    from swarmgail.sim_cmd import DOMAIN_CHECK, _foreign_clock
+    assert _foreign_clock(30.0, elapsed=2.0, rate_factor=3.0)
+    assert not _foreign_clock(8.7, elapsed=3.0, rate_factor=3.0)
+    assert _foreign_clock(1e6, elapsed=DOMAIN_CHECK - 1, rate_factor=0.0)
+    assert not _foreign_clock(1e6, elapsed=DOMAIN_CHECK + 1, rate_factor=0.0)

@@ -51,7 +51,8 @@ from std_msgs.msg import Float32, Float32MultiArray, MultiArrayDimension, UInt8
 from std_srvs.srv import Trigger
 
 from feature_aggregator.features import SwarmFeatures
-from feature_aggregator.rewards import MISSIONS, TARGET_SPEED, MissionReward
+from feature_aggregator.rewards import TARGET_SPEED, MissionReward
+from swarm_sim_node.missions import MISSIONS
 from feature_aggregator.sampling import StampedSampler
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena

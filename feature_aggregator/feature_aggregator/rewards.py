@@ -39,10 +39,9 @@ import numpy as np
 from swarm_sim_node.robot_model import BLACK, RADIUS, WHITE
 
 from swarm_sim_node.batch import env_mask_array
+from swarm_sim_node.missions import MISSIONS
 
 from .features import AVERAGE_SPEED, GROUPING
-
-MISSIONS = ("standing_still", "full_speed", "controlled_speed", "aggregation", "dispersion", "foraging")
 
 REWARD_FORMULAS = {
     "standing_still": "-mean_v",

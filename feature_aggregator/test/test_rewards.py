@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from feature_aggregator.features import AVERAGE_SPEED, GROUPING, N_FEATURES, SwarmFeatures
-from feature_aggregator.rewards import MISSIONS, REWARD_FORMULAS, MissionReward, feature_reward
+from feature_aggregator.rewards import REWARD_FORMULAS, MissionReward, feature_reward
+from swarm_sim_node.missions import MISSIONS
 from swarm_sim_node.robot_model import BLACK, GRAY, RADIUS, WHITE
 
 G, W, B = GRAY, WHITE, BLACK

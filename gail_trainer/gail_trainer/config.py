@@ -22,7 +22,7 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 
-from feature_aggregator.rewards import MISSIONS
+from swarm_sim_node.missions import MISSIONS
 
 ALGOS = ("gail", "ppo")
 SIMS = ("inprocess", "ros")

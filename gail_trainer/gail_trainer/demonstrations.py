@@ -39,7 +39,7 @@ class Demonstrations:
 
 
 def from_rollout(rollout, *, source: str, names: Sequence[str] = ()) -> Demonstrations:
-    """Demonstrations from one :class:`swarm_behaviors.rollout.Rollout` (actions normalised as the policy acts)."""
+    """Demonstrations from one :class:`gail_trainer.rollouts.Rollout` (actions normalised as the policy acts)."""
     from swarmgail.bags import rollout_to_trajectories
 
     trajs = rollout_to_trajectories(rollout, action_map=to_normalized)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from feature_aggregator.rewards import MISSIONS
+from swarm_sim_node.missions import MISSIONS
 from turtlebot_controller.policy_runtime import load_policy
 
 from .config import TrainConfig

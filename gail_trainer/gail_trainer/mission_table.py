@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from feature_aggregator.rewards import MISSIONS
+from swarm_sim_node.missions import MISSIONS
 
 
 def demonstration_for(mission: str) -> Path | None:
@@ -46,7 +46,7 @@ def run_mission(mission: str, out: str, timesteps: int | None, seed: int) -> tup
                           **extra)
         train(cfg, progress=False)
         return mission, _shown(bag), time.perf_counter() - start
-    from swarm_behaviors.rollout import rollout_script
+    from .rollouts import rollout_script
     from swarm_behaviors.script import load_script
     from swarmgail import MISSION_DIR
 

@@ -25,7 +25,8 @@ import numpy as np
 from swarm_sim_node.arena import Arena
 from swarm_sim_node.robot_model import OBS_LABELS
 
-from swarm_behaviors.rollout import Rollout
+from .rollouts import Rollout
+
 
 BUMPER = OBS_LABELS.index("bumper")
 _COLOR = slice(OBS_LABELS.index("ground_gray"), OBS_LABELS.index("ground_black") + 1)

@@ -72,7 +72,7 @@ class LocalSim:
         return SimState.concat([sim.reset(shard_seed(seed, k)) for k, sim in enumerate(self._sims)])
 
     def reset_envs(self, seeds: Sequence[int]) -> SimState:
-        """Respawn env e from ``seeds[e]`` alone, as ``swarm_behaviors.rollout.rollout_script`` does."""
+        """Respawn env e from ``seeds[e]`` alone, as ``gail_trainer.rollouts.rollout_script`` does."""
         if len(seeds) != self.n_envs:
             raise ValueError(f"need one seed per env ({self.n_envs}), got {len(seeds)}")
         parts = np.split(np.asarray(seeds), self._cuts)

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from feature_aggregator.features import BOUNDS, SwarmFeatures
-from feature_aggregator.rewards import MISSIONS, MissionReward
+from feature_aggregator.rewards import MissionReward
+from swarm_sim_node.missions import MISSIONS
 from swarm_sim_node.arena import Arena, load_arena
 
 from .sim_backend import SimBackend

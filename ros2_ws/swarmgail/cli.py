@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 SUBCOMMANDS = {
@@ -36,8 +37,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+NEGATIVE_VALUE = re.compile(r"^-\.?\d[^\s]*$")
+"""A value such as ``-1.2,0.5`` or ``-3``: argparse alone would take ``-1.2,0.5`` for an option."""
+
+
+def attach_negative_values(argv: list[str]) -> list[str]:
+    """``--target -1.2,0.5`` -> ``--target=-1.2,0.5``, so negative coordinates need no ``=``."""
+    out: list[str] = []
+    for token in argv:
+        if out and NEGATIVE_VALUE.match(token) and out[-1].startswith("--") and "=" not in out[-1] and out[-1] != "--":
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser().parse_args(attach_negative_values(argv))
     try:
         return int(args._run(args) or 0)
     except KeyboardInterrupt:

@@ -54,7 +54,7 @@ class DemoError(RuntimeError):
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from feature_aggregator.rewards import MISSIONS
+    from swarm_sim_node.missions import MISSIONS
 
     parser.add_argument("--mission", required=True, choices=MISSIONS, help="mission whose scripted demo to run")
     parser.add_argument("--out", required=True, type=Path, help="bag directory to create, e.g. bags/foraging")
@@ -148,7 +148,7 @@ def record_demo(args, *, script, arena: dict, params: dict, duration: float, sup
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from swarm_behaviors.rollout import rollout_script
+    from gail_trainer.rollouts import rollout_script
     from swarm_sim_node.arena import parse_arena
     from swarmgail.bags.info import bag_info
     from swarmgail.bags.recorder_node import BagRecorder, spin_recorder

@@ -34,6 +34,9 @@ NODES = (
     NodeSpec("feature_aggregator", "feature_aggregator.node"),
 )
 DEFAULT_MISSION = "foraging"
+DOMAIN_CHECK = 10.0
+"""Wall seconds after start within which a second simulator in the domain makes this run give way
+(localhost discovery matches within about 3 s)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
     """The mission, the arena path and the arena's JSON object; ValueError naming the bad argument."""
-    from feature_aggregator.rewards import MISSIONS
+    from swarm_sim_node.missions import MISSIONS
     from swarm_sim_node.arena import ArenaError, load_arena
 
     if not 1 <= args.robots <= 1000:
@@ -114,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     supervisor = Supervisor(NODES, params_file=params_file, log_dir=log_dir, env=env)
     stop_request: list[int] = []
     previous = install_stop_handlers(stop_request.append)
+    failed, taken = None, False
     try:
         supervisor.start()
         print(f"swarmgail sim: mission {mission}, {args.robots} robots, seed {args.seed}, "
@@ -122,13 +126,17 @@ def run(args: argparse.Namespace) -> int:
             print(f"swarmgail sim: started {proc.name} (pid {proc.pid})", flush=True)
         print(f"swarmgail sim: node logs and parameters in {log_dir}", flush=True)
         failed = _watch(supervisor, args, mission, arena, params, stop_request)
+    except DomainTaken as exc:
+        print(f"swarmgail sim: error: {exc}", file=sys.stderr)
+        taken = True
     finally:
         codes = supervisor.stop()
         restore_handlers(previous)
-    unclean = [name for name, code in codes.items() if code != 0 and (failed is None or name != failed.name)]
+    unclean = [] if taken else [  # a node stopped while still starting up may exit by SIGINT
+        name for name, code in codes.items() if code != 0 and (failed is None or name != failed.name)]
     for name in unclean:
         print(f"swarmgail sim: node {name} did not stop cleanly ({describe_exit(codes[name])})", file=sys.stderr)
-    if failed is None and not unclean:
+    if failed is None and not unclean and not taken:
         print("swarmgail sim: stopped cleanly", flush=True)
         if own_log_dir:
             shutil.rmtree(log_dir, ignore_errors=True)
@@ -136,20 +144,42 @@ def run(args: argparse.Namespace) -> int:
     return 1
 
 
+def _foreign_clock(ahead: float, elapsed: float, rate_factor: float) -> bool:
+    """Whether the clock that ran ``ahead`` (s) cannot be our simulator's, ``elapsed`` wall s after our start.
+
+    Ours started after us and runs at most ``rate_factor`` (plus a second's slack); an
+    unbounded simulator could be anywhere, so then only a jump within ``DOMAIN_CHECK`` s of
+    our start counts.
+    """
+    if rate_factor > 0:
+        return ahead > rate_factor * (elapsed + 1.0)
+    return elapsed < DOMAIN_CHECK
+
+
+class DomainTaken(RuntimeError):
+    """Another simulator runs in this ROS domain: its /clock and topics would mix with ours."""
+
+
 def _watch(supervisor: Supervisor, args: argparse.Namespace, mission: str, arena: dict, params: dict,
            stop_request: list[int]):
-    """Spin the status node until a stop request, the duration, or a node exit (returned)."""
+    """Spin the status node until a stop request, the duration, or a node exit (returned).
+
+    Raises :class:`DomainTaken` if this run is the newcomer beside another simulator in
+    the domain: another ``swarmgail sim`` that started earlier, or (a simulator started
+    some other way) ``/clock`` stepping back from a time our own simulator cannot have
+    reached yet (:func:`_foreign_clock`). The run that was there first only warns.
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from swarmgail.bags.session import Session
-    from swarmgail.sim_status import SimStatus
+    from swarmgail.sim_status import SimStatus, orchestrator_identity
 
     session = Session(mission=mission, arena=arena, n_robots=args.robots,
                       control_period=float(params["feature_aggregator"].get("control_period", 1.0)),
                       physics_dt=float(params["swarm_sim"].get("physics_dt", 0.1)), seed=args.seed, clock="sim",
-                      source="sim", duration=None)
+                      source="sim", duration=None, extra={"orchestrator": orchestrator_identity()})
     interactive = sys.stdout.isatty()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -157,8 +187,25 @@ def _watch(supervisor: Supervisor, args: argparse.Namespace, mission: str, arena
         executor = SingleThreadedExecutor()
         executor.add_node(status)
         start = next_status = time.monotonic()
+        warned = False
         while not stop_request:
             executor.spin_once(timeout_sec=0.05)
+            if not warned and (status.others or status.clock_jump is not None):
+                domain = os.environ.get("ROS_DOMAIN_ID", "0")
+                if status.others:
+                    seen = "another swarmgail sim ({})".format(", ".join(
+                        f"pid {o['pid']} on {o['host']}" for o in status.others.values()))
+                    newcomer = not status.first_here()
+                else:
+                    seen = "/clock went back from {:.1f} s to {:.1f} s: another simulator".format(*status.clock_jump)
+                    newcomer = _foreign_clock(status.clock_jump[0], time.monotonic() - start, args.rate_factor)
+                if newcomer:
+                    raise DomainTaken(f"{seen} is already running in ROS_DOMAIN_ID={domain}; its clock and robot "
+                                      f"topics would mix with this one's. Stop it, or start this one in another "
+                                      f"domain: ROS_DOMAIN_ID=<0-101> swarmgail sim ...")
+                print(("\n" if interactive else "") + f"swarmgail sim: warning: {seen} joined "
+                      f"ROS_DOMAIN_ID={domain} (a newer swarmgail sim stops itself)", file=sys.stderr, flush=True)
+                warned = True
             dead = supervisor.exited()
             if dead is not None:
                 if interactive:

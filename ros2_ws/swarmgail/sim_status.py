@@ -4,10 +4,19 @@ Subscribes ``/clock`` and ``/swarm/reward``; :meth:`SimStatus.line` is the simul
 time, the real-time factor over the last few seconds (simulated seconds per wall
 second) and the latest reward with the running return. Publishes the session (see
 :mod:`swarmgail.bags.session`) once, latched, so a recorder started later knows what
-it records.
+it records; its ``extra["orchestrator"]`` (host, pid, wall-clock start) tells two
+``swarmgail sim`` runs in one domain apart.
+
+Two simulators in one domain show in two ways: another orchestrator's session
+(:attr:`SimStatus.others`), and ``/clock`` stepping backwards
+(:attr:`SimStatus.clock_jump`; one simulator's clock never does), which also catches a
+simulator started some other way. A killed process's stale discovery entry shows in
+neither: it sends nothing.
 """
 from __future__ import annotations
 
+import os
+import socket
 import time
 from collections import deque
 
@@ -25,13 +34,23 @@ RTF_WINDOW = 5.0
 """Wall seconds over which the real-time factor is measured."""
 
 
+def orchestrator_identity() -> dict:
+    """This process as a session records it: ``{"host", "pid", "started"}`` (wall-clock s)."""
+    return {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time()}
+
+
 class SimStatus(Node):
     """Watches the clock and the reward of a running swarm; publishes its session."""
 
     def __init__(self, *, session: Session, **kwargs):
         super().__init__("swarmgail_sim", **kwargs)
+        self.identity = session.extra.get("orchestrator")
+        self.others: dict[tuple, dict] = {}
+        """Other orchestrators' identities seen on the session topic, by (host, pid)."""
         self.sim_time: float | None = None
         """Latest /clock (s), None before the first."""
+        self.clock_jump: tuple[float, float] | None = None
+        """The first backward step of /clock seen, (from s, to s): two simulators publish it."""
         self.reward: float | None = None
         self.total_reward = 0.0
         self.rewards = 0
@@ -39,11 +58,29 @@ class SimStatus(Node):
         self.create_subscription(Clock, topics.CLOCK, self._on_clock,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_subscription(Float32, topics.REWARD, self._on_reward, 10)
+        self.create_subscription(String, SESSION, self._on_session, SESSION_QOS)
         self._session_pub = self.create_publisher(String, SESSION, SESSION_QOS)
         self._session_pub.publish(String(data=session.to_json()))
 
     def _on_clock(self, msg: Clock) -> None:
-        self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
+        now = msg.clock.sec + msg.clock.nanosec * 1e-9
+        if self.clock_jump is None and self.sim_time is not None and now < self.sim_time:
+            self.clock_jump = (self.sim_time, now)
+        self.sim_time = now
+
+    def _on_session(self, msg: String) -> None:
+        try:
+            who = Session.from_json(msg.data).extra.get("orchestrator")
+            key = (who["host"], who["pid"])
+        except Exception:  # a session from another tool: not an orchestrator to tell apart
+            return
+        if who != self.identity:
+            self.others[key] = who
+
+    def first_here(self) -> bool:
+        """True unless another orchestrator seen in the domain started before this one."""
+        mine = (self.identity or {}).get("started", float("inf"))
+        return all(o.get("started", float("inf")) > mine for o in self.others.values())
 
     def _on_reward(self, msg: Float32) -> None:
         self.reward = msg.data

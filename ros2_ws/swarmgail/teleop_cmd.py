@@ -45,8 +45,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("behavior", choices=BEHAVIORS, help="behaviour to assign")
     parser.add_argument("--robots", type=parse_robots, default="all", help="'all' (default) or ids like 0,2")
     parser.add_argument("--target", type=parse_numbers(2), default=None, metavar="X,Y",
-                        help="target in metres (required for come and leave); write --target=-1.2,0.5 "
-                             "when X is negative")
+                        help="target in metres (required for come and leave), e.g. --target -1.2,0.5")
     parser.add_argument("--max-speed", type=float, default=None, help="cap on the linear speed, m/s (0, 0.31]")
     parser.add_argument("--id", default=None, help="tag echoed in the status (default: generated)")
     parser.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (default 5)")

@@ -2,7 +2,8 @@
 
 The pure, batched numpy core: :mod:`swarm_behaviors.commands` (the JSON command and beacon
 schema), :mod:`swarm_behaviors.controller` (the behaviours), :mod:`swarm_behaviors.script`
-(demonstration timelines), :mod:`swarm_behaviors.rollout` (replaying a script in-process)
-and :mod:`swarm_behaviors.missions` (the scripted demonstrations of the six missions).
-The ROS node is a thin shell around them.
+(demonstration timelines) and :mod:`swarm_behaviors.missions` (the scripted demonstrations of the six missions).
+The ROS node is a thin shell around them. Replaying a script in-process with features and
+rewards (``gail_trainer.rollouts.rollout_script``) lives with the trainer: this package
+depends on the simulator only.
 """

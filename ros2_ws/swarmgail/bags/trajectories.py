@@ -1,6 +1,6 @@
 """A demonstration bag becomes per-robot feature-action trajectories at the control period.
 
-Two paths, both returning :class:`swarm_behaviors.rollout.Rollout` arrays (so the
+Two paths, both returning :class:`gail_trainer.rollouts.Rollout` arrays (so the
 trainer's ``gail_trainer.demonstrations.from_rollout`` takes either) and, as
 ``imitation`` trajectories, one :class:`~imitation.data.types.TrajectoryWithRew` per
 robot per rollout (``terminal=True``) whose observation is the joint vector of
@@ -11,7 +11,7 @@ w rad/s) command over the control period (physical units, not normalised).
 Re-execution (:func:`bag_rollout`, :func:`bag_rollouts`): the accepted
 ``/swarm/command`` and ``/swarm/beacons`` messages with their times since the
 episode start (plus one physics step: see :func:`bag_script`) become a :class:`~swarm_behaviors.script.DemoScript`
-(:func:`bag_script`), which ``swarm_behaviors.rollout.rollout_script`` runs in the
+(:func:`bag_script`), which ``gail_trainer.rollouts.rollout_script`` runs in the
 fast in-process simulator with new seeds; seed ``s`` gives env seeds ``s, s+1, ...``
 and defaults to the session's seed. This path is exact: the same bag and seed give
 bit-identical arrays to running the same script in-process with that seed, and
@@ -44,7 +44,7 @@ from imitation.data.types import TrajectoryWithRew
 
 from feature_aggregator.joint_obs import joint_obs
 from swarm_behaviors.commands import CommandError, parse_beacons, parse_command
-from swarm_behaviors.rollout import Rollout, rollout_script
+from gail_trainer.rollouts import Rollout, rollout_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.robot_model import BLACK, GRAY, WHITE, clamp_action

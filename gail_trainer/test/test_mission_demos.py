@@ -1,29 +1,32 @@
 """The six scripted mission demonstrations: files, arenas, and that they do their missions."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from behavior_testing import MISSION_DIR, shipped_arena
 from feature_aggregator.features import AVERAGE_SPEED, GROUPING
-from feature_aggregator.rewards import MISSIONS
+from gail_trainer.demo_returns import main as demo_returns_main, mission_returns
+from gail_trainer.swarm_task import mission_arena
+from swarm_sim_node.missions import MISSIONS
 from swarm_behaviors import missions
-from swarm_behaviors.demo_returns import main as demo_returns_main, mission_returns
 from swarm_behaviors.missions import demo_script, script_path
 from swarm_behaviors.script import load_script
 from swarm_sim_node.robot_model import BLACK, WHITE
 
+MISSION_DIR = Path(__file__).resolve().parents[2] / "ros2_ws" / "config" / "missions"
 SEEDS = range(5)
 
 
 @pytest.mark.parametrize("mission", MISSIONS)
 def test_shipped_json_is_the_module_script(mission):
     path = script_path(MISSION_DIR, mission)
-    arena = shipped_arena(mission)
+    arena = mission_arena(mission)
     assert load_script(path, n_robots=3, bounds=arena.bounds) == demo_script(mission, n_robots=3)
     assert demo_script(mission).mission == mission and demo_script(mission).duration == 51.0
 
 
 def test_foraging_script_matches_the_foraging_arena():
-    arena = shipped_arena("foraging")
+    arena = mission_arena("foraging")
     patches = {p.color: p for p in arena.patches}
     assert patches["white"].center == missions.NEST and patches["black"].center == missions.SOURCE
     assert patches["white"].radius == patches["black"].radius == missions.PATCH_RADIUS
@@ -45,7 +48,7 @@ def test_scripts_scale_to_other_swarm_sizes():
 
 @pytest.fixture(scope="module")
 def returns():
-    return {m: mission_returns(m, shipped_arena(m), seeds=SEEDS) for m in MISSIONS}
+    return {m: mission_returns(m, mission_arena(m), seeds=SEEDS) for m in MISSIONS}
 
 
 def test_every_demonstration_beats_the_random_policy(returns):

@@ -2,19 +2,19 @@
 import numpy as np
 import pytest
 
-from behavior_testing import drive, shipped_arena
 from feature_aggregator.features import N_FEATURES, SwarmFeatures
 from feature_aggregator.rewards import feature_reward
+from gail_trainer.rollouts import rollout_script, run_policy
+from gail_trainer.swarm_task import mission_arena
 from swarm_behaviors.commands import Command, CommandError
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_behaviors.missions import demo_script
-from swarm_behaviors.rollout import rollout_policy, rollout_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.robot_model import OBS_DIM, V_MAX
 
 RANDOM_ALL = DemoScript(events=(ScriptEvent(0.0, Command(behavior="random")),))
-ARENA = shipped_arena("full_speed")
+ARENA = mission_arena("full_speed")
 
 
 def test_shapes_dtypes_and_alignment():
@@ -39,10 +39,19 @@ def test_rollout_matches_a_step_by_step_replay():
     assert np.array_equal(r.pos[0], sim.pos)  # env 0 spawns from default_rng(seed)
     ctl = SwarmBehaviors(n_envs=1, n_robots=3, arena=ARENA, seed=[seed])
     ctl.apply(RANDOM_ALL.events[0].command)
-    log = drive(sim, ctl, 6.0)
-    assert np.allclose(r.pos[1:, 0], log.pos[9::10, 0])
-    assert np.allclose(r.acts[:, 0], log.cmd[:, 0].reshape(6, 10, 3, 2).mean(1))
-    bumped = log.bumper[:, 0].reshape(6, 10, 3).any(1)
+    pos, cmd, bumper = [], [], []
+    contact = np.zeros((1, 3), dtype=bool)
+    for _ in range(60):
+        sim.set_command(ctl.act(pos=sim.pos, theta=sim.theta, bumper=contact, dt=0.1))
+        cmd.append(sim.cmd.copy())
+        sim.physics_step()
+        contact = sim.read_bumper()
+        pos.append(sim.pos.copy())
+        bumper.append(contact)
+    pos, cmd, bumper = np.stack(pos), np.stack(cmd), np.stack(bumper)
+    assert np.allclose(r.pos[1:, 0], pos[9::10, 0])
+    assert np.allclose(r.acts[:, 0], cmd[:, 0].reshape(6, 10, 3, 2).mean(1))
+    bumped = bumper[:, 0].reshape(6, 10, 3).any(1)
     assert bumped.any() and np.array_equal(r.obs[1:, 0, :, -1] == 1, bumped)
 
 
@@ -81,22 +90,21 @@ def test_script_is_checked_against_the_swarm_before_running():
         rollout_script(RANDOM_ALL, arena=ARENA, n_envs=2, n_robots=3, seeds=[1])
 
 
-def test_rollout_policy_holds_the_clamped_action_for_the_period():
+def test_run_policy_holds_the_clamped_action_for_the_period():
     seen = []
 
-    def policy(obs):
-        seen.append(obs.copy())
-        return np.broadcast_to([1.0, 0.5], (*obs.shape[:2], 2))
+    def act(local, features):
+        seen.append(local.copy())
+        return np.broadcast_to([1.0, 0.5], (*local.shape[:2], 2))
 
-    r = rollout_policy(policy, arena=ARENA, n_envs=2, n_robots=3, seeds=[0, 1], duration=4.0)
+    r = run_policy(act, arena=ARENA, seeds=[0, 1], episode_seconds=4.0)
     assert len(seen) == 4 and np.array_equal(seen[0], r.obs[0]) and np.array_equal(seen[3], r.obs[3])
     assert np.allclose(r.acts[..., 0], V_MAX) and np.allclose(r.acts[..., 1], 0.5)
     assert np.array_equal(r.pos[0], rollout_script(RANDOM_ALL, arena=ARENA, n_envs=2, n_robots=3,
                                                    seeds=[0, 1], duration=1.0).pos[0])
 
-
 def test_foraging_features_and_rewards_come_from_the_shared_cores():
-    arena = shipped_arena("foraging")
+    arena = mission_arena("foraging")
     r = rollout_script(demo_script("foraging"), arena=arena, n_envs=1, n_robots=3, seeds=[0])
     feats = SwarmFeatures(n_envs=1, n_robots=3)
     sim = SwarmSim(arena, n_envs=1, n_robots=3)

@@ -1,6 +1,6 @@
 """Returns of the scripted demonstrations next to a uniform random policy, per mission.
 
-``python -m swarm_behaviors.demo_returns`` replays each mission's script
+``python -m gail_trainer.demo_returns`` replays each mission's script
 (:func:`swarm_behaviors.missions.demo_script`) in its arena with 5 seeds (3 robots,
 51 s, control period 1 s, behaviours acting every 0.1 s physics step) and prints a
 Markdown table of the episode return, mean and standard deviation over the seeds, next
@@ -17,25 +17,26 @@ from pathlib import Path
 import numpy as np
 
 from feature_aggregator.features import AVERAGE_SPEED
-from feature_aggregator.rewards import MISSIONS
+from swarm_sim_node.missions import MISSIONS
 from swarm_sim_node.arena import Arena, load_arena
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
 
-from .missions import demo_script
-from .rollout import Rollout, env_seeds, rollout_policy, rollout_script
+from swarm_behaviors.missions import demo_script
+
+from .rollouts import Rollout, env_seeds, rollout_script, run_policy
 
 DEFAULT_ARENA_DIR = Path(__file__).resolve().parents[2] / "ros2_ws" / "config" / "arenas"
 """The mission arenas in a source checkout: ``ros2_ws/config/arenas/<mission>.json``."""
 
 
 def uniform_random_policy(seed: int | Sequence[int]):
-    """A policy ``obs (E, N, 10) -> (E, N, 2)`` drawing (v, w) uniformly within the robot's limits."""
+    """An actor ``(local (E, N, 10), features) -> (E, N, 2)`` drawing (v, w) uniformly within the robot's limits."""
     rng = np.random.default_rng(seed)
 
-    def policy(obs: np.ndarray) -> np.ndarray:
-        return rng.uniform(ACTION_LOW, ACTION_HIGH, size=(*obs.shape[:2], 2))
+    def act(local: np.ndarray, features: np.ndarray) -> np.ndarray:
+        return rng.uniform(ACTION_LOW, ACTION_HIGH, size=(*local.shape[:2], 2))
 
-    return policy
+    return act
 
 
 def mission_returns(mission: str, arena: Arena, *, seeds: Sequence[int], n_robots: int = 3,
@@ -44,7 +45,8 @@ def mission_returns(mission: str, arena: Arena, *, seeds: Sequence[int], n_robot
     kwargs = dict(arena=arena, n_envs=len(seeds), n_robots=n_robots, seeds=list(seeds), duration=duration,
                   control_period=control_period, mission=mission)
     demo = rollout_script(demo_script(mission, n_robots=n_robots), **kwargs)
-    rand = rollout_policy(uniform_random_policy(list(seeds)), **kwargs)
+    rand = run_policy(uniform_random_policy(list(seeds)), arena=arena, seeds=seeds, n_robots=n_robots,
+                      episode_seconds=duration, control_period=control_period)
     return demo, rand
 
 
@@ -74,7 +76,7 @@ def _mean_std(values: np.ndarray) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m swarm_behaviors.demo_returns", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m gail_trainer.demo_returns", description=__doc__.split("\n\n")[0])
     parser.add_argument("--arena-dir", default=str(DEFAULT_ARENA_DIR), help="directory of <mission>.json arenas")
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(5)), help="one rollout per seed")
     parser.add_argument("--robots", type=int, default=3)
