@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     set_parser = sub.add_parser("set", help="replace the beacon set", description="replace the beacon set")
     set_parser.add_argument("--beacon", type=parse_beacon, action="append", required=True,
                             metavar="X,Y,R,BEHAVIOR[,TX,TY[,MAX_SPEED]]",
-                            help="a beacon (repeat for several); write --beacon=-1,0,0.5,stop when X is negative")
+                            help="a beacon (repeat for several), e.g. --beacon -1,0,0.5,stop")
     clear_parser = sub.add_parser("clear", help="remove every beacon", description="remove every beacon")
     for p in (set_parser, clear_parser):
         p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (default 5)")
