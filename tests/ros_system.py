@@ -51,7 +51,8 @@ def running_nodes(specs: list[NodeSpec], params: dict[str, dict[str, Any]], log_
         assert dead is None, f"{dead.name} exited early: {dead.log_tail()}"
     finally:
         codes = supervisor.stop()
-    assert all(code == 0 for code in codes.values()), f"nodes did not stop cleanly: {codes}"
+    tails = {p.name: p.log_path.read_text(errors="replace")[-3000:] for p in supervisor.processes if codes[p.name] != 0}
+    assert not tails, f"nodes did not stop cleanly: {codes}; their logs end: {tails}"
 
 
 class Probe:

@@ -7,7 +7,11 @@ and then surfaces as an error from ``take_message``, a crash under load at shutd
 """
 from __future__ import annotations
 
+import faulthandler
+import os
 import signal
+import sys
+import threading
 from collections.abc import Callable
 
 import rclpy
@@ -20,6 +24,11 @@ EXIT_BAD_CONFIG = 2
 """Exit status of a node that cannot start because of its parameters or files."""
 SPIN_TIMEOUT = 0.1
 """Longest wait (s) between two checks of the stop flag while no callback is ready."""
+STOP_DEADLINE = 4.0
+"""Seconds after a stop request within which the node exits: one still tearing down then (a
+rare hang inside the DDS teardown was seen under load) prints every thread's stack to its
+log and exits at once. Nothing of a node's own is left undone by then: the spin loop
+has ended and no node keeps state that outlives it."""
 
 
 def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
@@ -30,8 +39,15 @@ def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
     started: the reason is logged and the status is :data:`EXIT_BAD_CONFIG`.
     """
     stop: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def request_stop(signum, frame) -> None:
+        if not stop:
+            deadline = threading.Timer(STOP_DEADLINE, _give_up, args=(name,))
+            deadline.daemon = True
+            deadline.start()
+        stop.append(signum)
+
+    previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
             try:
@@ -51,3 +67,12 @@ def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 0
+
+
+def _give_up(name: str) -> None:
+    """The stop deadline passed: report where the node is stuck, then exit without waiting for it."""
+    sys.stderr.write(f"[{name}] still stopping {STOP_DEADLINE:g} s after the stop request; stacks:\n")
+    faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+    sys.stderr.write(f"[{name}] exiting without finishing the teardown\n")
+    sys.stderr.flush()
+    os._exit(0)

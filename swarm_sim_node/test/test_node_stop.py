@@ -1,0 +1,52 @@
+"""``run_node``: a stop request ends the node cleanly, and a teardown that hangs is cut off at the deadline."""
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+NODE = textwrap.dedent("""
+    import sys, time
+    from rclpy.node import Node
+    from swarm_sim_node.spin import run_node
+
+    class Stuck(Node):
+        def destroy_node(self):
+            if {hang}:
+                time.sleep(60)
+            return super().destroy_node()
+
+    print("spinning", flush=True)
+    sys.exit(run_node(lambda: Stuck("stuck_teardown"), name="stuck_teardown"))
+""")
+
+
+def stop_node(hang: bool) -> tuple[int, str]:
+    proc = subprocess.Popen([sys.executable, "-c", NODE.format(hang=hang)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "spinning"
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, out
+
+
+def test_a_stop_request_ends_the_node_with_status_0():
+    code, out = stop_node(hang=False)
+    assert code == 0 and "still stopping" not in out, out
+
+
+def test_a_hanging_teardown_is_reported_with_its_stack_and_cut_off():
+    code, out = stop_node(hang=True)
+    assert code == 0, out
+    assert "[stuck_teardown] still stopping 4 s after the stop request" in out
+    assert "in destroy_node" in out and "exiting without finishing the teardown" in out
