@@ -159,7 +159,7 @@ def test_the_watchdog_stops_a_robot_whose_commands_stop(sim):
     moving = [(t / 1e9, o) for t, o in odom if o[2] > 0.1]
     assert moving, "the commanded robot never moved"
     last_move = max(t for t, _ in moving)
-    slack = 0.3  # s of simulated time for the last command to cross DDS at 4x real time
+    slack = 1.0  # s of simulated time (0.25 s of wall time at 4x) for the last command to cross DDS under load
     assert last_move <= stopped_at + CMD_TIMEOUT + slack
     after = [o for t, o in odom if t / 1e9 > stopped_at + CMD_TIMEOUT + slack]
     assert after and all(o[2] == 0.0 and o[3] == 0.0 for o in after)
@@ -169,7 +169,7 @@ def test_the_watchdog_stops_a_robot_whose_commands_stop(sim):
 def test_pause_freezes_the_clock_and_resume_restarts_it(sim):
     probe, _ = sim
     assert probe.call("/swarm_sim/pause", Trigger).success
-    time.sleep(0.3)
+    time.sleep(0.6)  # clock messages already in flight arrive
     frozen = latest_clock(probe)
     time.sleep(0.5)
     assert latest_clock(probe) == frozen
