@@ -28,7 +28,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from dataclasses import dataclass
 
@@ -67,41 +66,24 @@ def cpu_seconds(pid: int) -> float:
 
 
 class ClockWatch:
-    """Latest /clock of the node under test, received in a background thread."""
+    """Latest /clock (s) of the node under test in ``sim_time``, received by a background node."""
 
     def __init__(self):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = Node("sim_node_bench", context=self.context)
+        from swarm_sim_node.spin import BackgroundNode
+
         self.sim_time: float | None = None
-        self.node.create_subscription(Clock, "/clock", self._on_clock,
-                                      QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = False
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
+        self._node = BackgroundNode("sim_node_bench")
+        self._node.node.create_subscription(Clock, "/clock", self._on_clock,
+                                            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
 
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + msg.clock.nanosec * 1e-9
 
-    def _spin(self) -> None:
-        while not self._stop:
-            self.executor.spin_once(timeout_sec=0.05)
-
     def close(self) -> None:
-        import rclpy
-        self._stop = True
-        self._thread.join(timeout=5)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
+        self._node.close()
 
 
 def measure(robots: int, rate_factor: float, protocol: Protocol) -> dict:

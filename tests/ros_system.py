@@ -16,14 +16,12 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import SetParameters
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
+from swarm_sim_node.spin import BackgroundNode
 from swarmgail import ARENA_DIR
 from swarmgail.node_params import write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor
@@ -55,31 +53,13 @@ def running_nodes(specs: list[NodeSpec], params: dict[str, dict[str, Any]], log_
     assert not tails, f"nodes did not stop cleanly: {codes}; their logs end: {tails}"
 
 
-class Probe:
+class Probe(BackgroundNode):
     """A test-side node: message recording, publishing, service calls, parameter changes."""
 
     def __init__(self, name: str = "test_probe"):
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = Node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
         self.lock = threading.Lock()
         self.messages: dict[str, list] = {}
-        self._stop = False
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self._stop = True
-        self._thread.join(timeout=5)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
+        super().__init__(name)
 
     # ---------------------------------------------------------------- topics
 

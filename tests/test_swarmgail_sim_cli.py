@@ -110,8 +110,8 @@ def test_ros_defaults_keep_the_users_settings():
 
 
 def test_a_clock_ahead_of_what_our_simulator_can_have_reached_is_foreign():
-    from swarmgail.sim_cmd import DOMAIN_CHECK, _foreign_clock
-    assert _foreign_clock(30.0, elapsed=2.0, rate_factor=3.0)
-    assert not _foreign_clock(8.7, elapsed=3.0, rate_factor=3.0)
-    assert _foreign_clock(1e6, elapsed=DOMAIN_CHECK - 1, rate_factor=0.0)
-    assert not _foreign_clock(1e6, elapsed=DOMAIN_CHECK + 1, rate_factor=0.0)
+    from swarmgail.sim_status import DOMAIN_CHECK, foreign_clock
+    assert foreign_clock(30.0, elapsed=2.0, rate_factor=3.0)
+    assert not foreign_clock(8.7, elapsed=3.0, rate_factor=3.0)
+    assert foreign_clock(1e6, elapsed=DOMAIN_CHECK - 1, rate_factor=0.0)
+    assert not foreign_clock(1e6, elapsed=DOMAIN_CHECK + 1, rate_factor=0.0)

@@ -41,10 +41,10 @@ def uniform_random_policy(seed: int | Sequence[int]):
 
 def mission_returns(mission: str, arena: Arena, *, seeds: Sequence[int], n_robots: int = 3,
                     duration: float = 51.0, control_period: float = 1.0) -> tuple[Rollout, Rollout]:
-    """Rollouts (one env per seed) of the mission's script and of the uniform random policy."""
-    kwargs = dict(arena=arena, n_envs=len(seeds), n_robots=n_robots, seeds=list(seeds), duration=duration,
-                  control_period=control_period, mission=mission)
-    demo = rollout_script(demo_script(mission, n_robots=n_robots), **kwargs)
+    """Rollouts (one env per seed) of the mission's script and of the uniform random policy, both
+    scored by the reward of ``arena.mission``."""
+    demo = rollout_script(demo_script(mission, n_robots=n_robots), arena=arena, n_envs=len(seeds), n_robots=n_robots,
+                          seeds=list(seeds), duration=duration, control_period=control_period)
     rand = run_policy(uniform_random_policy(list(seeds)), arena=arena, seeds=seeds, n_robots=n_robots,
                       episode_seconds=duration, control_period=control_period)
     return demo, rand

@@ -41,7 +41,7 @@ Actor = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class Rollout:
-    """One replay of a script in E environments, sampled every control period (T steps).
+    """One episode, of a script or a policy, in E environments, sampled every control period (T steps).
 
     Step t's ``acts`` pair with step t's ``obs`` and ``features``; ``rewards[t]`` is the
     reward of the transition from step t to t + 1.

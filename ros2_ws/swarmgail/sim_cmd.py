@@ -34,9 +34,6 @@ NODES = (
     NodeSpec("feature_aggregator", "feature_aggregator.node"),
 )
 DEFAULT_MISSION = "foraging"
-DOMAIN_CHECK = 10.0
-"""Wall seconds after start within which a second simulator in the domain makes this run give way
-(localhost discovery matches within about 3 s)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -144,18 +141,6 @@ def run(args: argparse.Namespace) -> int:
     return 1
 
 
-def _foreign_clock(ahead: float, elapsed: float, rate_factor: float) -> bool:
-    """Whether the clock that ran ``ahead`` (s) cannot be our simulator's, ``elapsed`` wall s after our start.
-
-    Ours started after us and runs at most ``rate_factor`` (plus a second's slack); an
-    unbounded simulator could be anywhere, so then only a jump within ``DOMAIN_CHECK`` s of
-    our start counts.
-    """
-    if rate_factor > 0:
-        return ahead > rate_factor * (elapsed + 1.0)
-    return elapsed < DOMAIN_CHECK
-
-
 class DomainTaken(RuntimeError):
     """Another simulator runs in this ROS domain: its /clock and topics would mix with ours."""
 
@@ -167,19 +152,19 @@ def _watch(supervisor: Supervisor, args: argparse.Namespace, mission: str, arena
     Raises :class:`DomainTaken` if this run is the newcomer beside another simulator in
     the domain: another ``swarmgail sim`` that started earlier, or (a simulator started
     some other way) ``/clock`` stepping back from a time our own simulator cannot have
-    reached yet (:func:`_foreign_clock`). The run that was there first only warns.
+    reached yet (:meth:`SimStatus.domain_conflict`). The run that was there first only warns.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from swarmgail.bags.session import Session
-    from swarmgail.sim_status import SimStatus, orchestrator_identity
+    from swarmgail.sim_status import SimStatus
 
     session = Session(mission=mission, arena=arena, n_robots=args.robots,
                       control_period=float(params["feature_aggregator"].get("control_period", 1.0)),
                       physics_dt=float(params["swarm_sim"].get("physics_dt", 0.1)), seed=args.seed, clock="sim",
-                      source="sim", duration=None, extra={"orchestrator": orchestrator_identity()})
+                      source="sim", duration=None)
     interactive = sys.stdout.isatty()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -190,15 +175,11 @@ def _watch(supervisor: Supervisor, args: argparse.Namespace, mission: str, arena
         warned = False
         while not stop_request:
             executor.spin_once(timeout_sec=0.05)
-            if not warned and (status.others or status.clock_jump is not None):
+            conflict = None if warned else status.domain_conflict(elapsed=time.monotonic() - start,
+                                                                   rate_factor=args.rate_factor)
+            if conflict is not None:
+                seen, newcomer = conflict
                 domain = os.environ.get("ROS_DOMAIN_ID", "0")
-                if status.others:
-                    seen = "another swarmgail sim ({})".format(", ".join(
-                        f"pid {o['pid']} on {o['host']}" for o in status.others.values()))
-                    newcomer = not status.first_here()
-                else:
-                    seen = "/clock went back from {:.1f} s to {:.1f} s: another simulator".format(*status.clock_jump)
-                    newcomer = _foreign_clock(status.clock_jump[0], time.monotonic() - start, args.rate_factor)
                 if newcomer:
                     raise DomainTaken(f"{seen} is already running in ROS_DOMAIN_ID={domain}; its clock and robot "
                                       f"topics would mix with this one's. Stop it, or start this one in another "

@@ -15,6 +15,7 @@ neither: it sends nothing.
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import socket
 import time
@@ -26,12 +27,16 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float32, String
 
 from swarm_sim_node import topics
+from swarmgail.bags.errors import BagError
 from swarmgail.bags.recorder_node import SESSION_QOS
 from swarmgail.bags.session import Session
 from swarmgail.bags.topics import SESSION
 
 RTF_WINDOW = 5.0
 """Wall seconds over which the real-time factor is measured."""
+DOMAIN_CHECK = 10.0
+"""With an unbounded simulator: wall seconds after start within which /clock stepping back makes
+this run the newcomer (localhost discovery matches within about 3 s)."""
 
 
 def orchestrator_identity() -> dict:
@@ -39,12 +44,25 @@ def orchestrator_identity() -> dict:
     return {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time()}
 
 
+def foreign_clock(ahead: float, elapsed: float, rate_factor: float) -> bool:
+    """Whether the clock that ran ``ahead`` (s) cannot be our simulator's, ``elapsed`` wall s after our start.
+
+    Ours started after us and runs at most ``rate_factor`` (plus a second's slack); an
+    unbounded simulator could be anywhere, so then only a jump within ``DOMAIN_CHECK`` s of
+    our start counts.
+    """
+    if rate_factor > 0:
+        return ahead > rate_factor * (elapsed + 1.0)
+    return elapsed < DOMAIN_CHECK
+
+
 class SimStatus(Node):
     """Watches the clock and the reward of a running swarm; publishes its session."""
 
     def __init__(self, *, session: Session, **kwargs):
         super().__init__("swarmgail_sim", **kwargs)
-        self.identity = session.extra.get("orchestrator")
+        self.identity = orchestrator_identity()
+        session = dataclasses.replace(session, extra={**session.extra, "orchestrator": self.identity})
         self.others: dict[tuple, dict] = {}
         """Other orchestrators' identities seen on the session topic, by (host, pid)."""
         self.sim_time: float | None = None
@@ -72,15 +90,26 @@ class SimStatus(Node):
         try:
             who = Session.from_json(msg.data).extra.get("orchestrator")
             key = (who["host"], who["pid"])
-        except Exception:  # a session from another tool: not an orchestrator to tell apart
+        except (BagError, KeyError, TypeError):  # not a session, or another tool's: nobody to tell apart
             return
         if who != self.identity:
             self.others[key] = who
 
-    def first_here(self) -> bool:
-        """True unless another orchestrator seen in the domain started before this one."""
-        mine = (self.identity or {}).get("started", float("inf"))
-        return all(o.get("started", float("inf")) > mine for o in self.others.values())
+    def domain_conflict(self, *, elapsed: float, rate_factor: float) -> tuple[str, bool] | None:
+        """``(what was seen, whether this run is the newcomer)`` once a second simulator shows, else None.
+
+        ``elapsed``: wall s since this run started; ``rate_factor``: its simulator's.
+        Another orchestrator's session decides by start time; ``/clock`` stepping back, by
+        :func:`foreign_clock`.
+        """
+        if self.others:
+            seen = "another swarmgail sim ({})".format(", ".join(
+                f"pid {o['pid']} on {o['host']}" for o in self.others.values()))
+            return seen, any(o.get("started", float("inf")) <= self.identity["started"] for o in self.others.values())
+        if self.clock_jump is not None:
+            seen = "/clock went back from {:.1f} s to {:.1f} s: another simulator".format(*self.clock_jump)
+            return seen, foreign_clock(self.clock_jump[0], elapsed, rate_factor)
+        return None
 
     def _on_reward(self, msg: Float32) -> None:
         self.reward = msg.data

@@ -183,11 +183,14 @@ class SwarmSim:
         theta = rng.uniform(-np.pi, np.pi, size=(n_envs, n))
         return pos, theta
 
-    def set_state(self, pos: np.ndarray, theta: np.ndarray) -> None:
+    def set_state(self, pos: np.ndarray, theta: np.ndarray, *, speed: np.ndarray | None = None,
+                  bumper: np.ndarray | None = None) -> None:
         """Place robots by hand: ``pos`` (E,N,2) m, ``theta`` (E,N) rad. For tests and replays.
 
         No overlap check: the next physics step resolves overlaps it can (a robot it cannot
-        free keeps the given position). The achieved speed becomes 0; the bumper latch is kept.
+        free keeps the given position). The achieved speed becomes ``speed`` (E,N) m/s
+        (default 0); the bumper latch becomes ``bumper`` (E,N) (default: kept), so that
+        :meth:`observe` rebuilds a recorded observation.
         """
         pos, theta = np.asarray(pos, dtype=float), np.asarray(theta, dtype=float)
         e, n = self.n_envs, self.n_robots
@@ -197,7 +200,9 @@ class SwarmSim:
             raise ValueError("set_state: positions and headings must be finite")
         self._xy[...] = pos.transpose(2, 1, 0)
         self._set_theta(slice(None), theta.T)
-        self._speed = np.zeros((n, e))
+        self._speed = np.zeros((n, e)) if speed is None else np.array(np.broadcast_to(speed, (e, n)), dtype=float).T
+        if bumper is not None:
+            self._bumper[...] = np.broadcast_to(bumper, (e, n)).T
         self._pairs = None
 
     def set_command(self, cmd: np.ndarray) -> None:

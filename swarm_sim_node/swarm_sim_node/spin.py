@@ -4,6 +4,9 @@ The signals only set a flag that the spin loop checks between callbacks. rclpy's
 handler (or Python's KeyboardInterrupt) can fire in the middle of a message conversion
 and then surfaces as an error from ``take_message``, a crash under load at shutdown
 (as reported for joint_state_publisher, ros/joint_state_publisher#117).
+
+:class:`BackgroundNode` is the other way to spin: a node in its own context on a daemon
+thread, for tests and benchmarks that watch topics while their main thread works.
 """
 from __future__ import annotations
 
@@ -76,3 +79,32 @@ def _give_up(name: str) -> None:
     sys.stderr.write(f"[{name}] exiting without finishing the teardown\n")
     sys.stderr.flush()
     os._exit(0)
+
+
+class BackgroundNode:
+    """A node in its own rclpy context, spun by a daemon thread: for code that watches or
+    drives topics while its main thread does something else (tests, benchmarks).
+
+    ``self.node`` is the rclpy node; :meth:`close` stops the thread and shuts the context down.
+    """
+
+    def __init__(self, name: str):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = False
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self._stop = True
+        self._thread.join(timeout=5)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)

@@ -243,3 +243,17 @@ def test_set_state_clears_the_speed():
     assert sim.speed[0, 0] > 0
     sim.set_state(sim.pos.copy(), sim.theta.copy())
     assert sim.speed[0, 0] == 0.0
+
+
+def test_set_state_with_speed_and_bumper_rebuilds_a_recorded_observation():
+    sim = SwarmSim(open_arena(), n_envs=2, n_robots=2, seed=0)
+    pos = np.array([[[-1.0, 0.0], [1.0, 0.0]], [[0.0, -1.0], [0.0, 1.0]]])
+    speed = np.array([[0.1, 0.2], [0.3, 0.0]])
+    bumper = np.array([[True, False], [False, True]])
+    sim.set_state(pos, np.zeros((2, 2)), speed=speed, bumper=bumper)
+    obs = sim.observe()
+    assert np.allclose(obs[..., OBS_LABELS.index("speed")], speed)
+    assert np.array_equal(obs[..., OBS_LABELS.index("bumper")] == 1, bumper)
+    sim.set_state(pos, np.zeros((2, 2)))  # defaults: standing still, latch kept (observe cleared it)
+    obs = sim.observe()
+    assert (obs[..., OBS_LABELS.index("speed")] == 0).all() and (obs[..., OBS_LABELS.index("bumper")] == 0).all()

@@ -132,6 +132,19 @@ def scan_mcap(path: str | Path) -> McapScan:
     schemas: dict[int, Schema] = {}
     raw_channels: dict[int, Channel] = {}
     raw_messages: list[Message] = []
+
+    def keep(record) -> bool:
+        """File a schema, channel or message (in a chunk or not); False for any other record."""
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            raw_channels[record.id] = record
+        elif isinstance(record, Message):
+            raw_messages.append(record)
+        else:
+            return False
+        return True
+
     pos = len(MAGIC)
     while pos < len(data):
         if len(data) - pos < 9:
@@ -159,20 +172,11 @@ def scan_mcap(path: str | Path) -> McapScan:
                 scan.damaged.append(f"chunk at byte {start - 9} is damaged ({str(exc) or type(exc).__name__})")
                 continue
             for item in inner:
-                if isinstance(item, Schema):
-                    schemas[item.id] = item
-                elif isinstance(item, Channel):
-                    raw_channels[item.id] = item
-                elif isinstance(item, Message):
-                    raw_messages.append(item)
+                keep(item)
+        elif keep(record):
+            continue
         elif isinstance(record, Header):
             scan.profile, scan.library = record.profile, record.library
-        elif isinstance(record, Schema):
-            schemas[record.id] = record
-        elif isinstance(record, Channel):
-            raw_channels[record.id] = record
-        elif isinstance(record, Message):
-            raw_messages.append(record)
         elif isinstance(record, Metadata):
             scan.metadata[record.name] = dict(record.metadata)
         elif isinstance(record, ChunkIndex):

@@ -21,7 +21,7 @@ Recorded topics (:func:`recorded_rollout`, :func:`bag_trajectories`): the run as
 happened over DDS, sampled at ``t_k = episode_start + k * control_period``:
 positions and headings from the ``/vicon`` poses stamped ``t_k``, speed from the
 odometry stamped ``t_k``, the 5 lidar sectors from all robots' poses with the
-engine's own sensor code (``SwarmSim.set_state`` then ``lidar()``), ground colour
+engine's own sensor code (``SwarmSim.set_state`` then ``observe()``), ground colour
 looked up in the session's arena at those poses (as the simulator computes its
 ``/robot_i/ground_color`` and the aggregator reads colours by default; a real robot has
 no colour topic), bumper = any contact reported in the period, features = the last
@@ -47,7 +47,7 @@ from swarm_behaviors.commands import CommandError, parse_beacons, parse_command
 from gail_trainer.rollouts import Rollout, rollout_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import BLACK, GRAY, WHITE, clamp_action
+from swarm_sim_node.robot_model import clamp_action
 from swarm_sim_node.ros_messages import quaternion_to_yaw
 
 from . import topics as T
@@ -284,10 +284,8 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
         acts[:, i] = _held_mean(times, cmds, physics + dt // 2)
 
     sim = SwarmSim(arena, n_envs=n_steps + 1, n_robots=n, physics_dt=s.physics_dt, control_period=s.control_period)
-    sim.set_state(pos, theta)
-    lidar = sim.lidar()
-    ground = sim.ground_color()[..., None] == np.array([GRAY, WHITE, BLACK], dtype=np.uint8)
-    obs = np.concatenate((speed[..., None], lidar, ground, bumper[..., None]), axis=-1, dtype=np.float32)
+    sim.set_state(pos, theta, speed=speed, bumper=bumper)
+    obs = sim.observe()
 
     times, values = _logged(bag, T.FEATURES, lambda m: np.asarray(m.data, dtype=np.float64))
     features = np.array(_last_by(times, values, grid + cp // 2, cp, "features", bag))
