@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Twist
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -38,6 +38,8 @@ def swarm(tmp_path_factory):
                              convert=lambda m: (m.pose.position.x, m.pose.position.y,
                                                   m.header.stamp.sec + m.header.stamp.nanosec * 1e-9))
             probe.record("/swarm/command_status", String, convert=lambda m: json.loads(m.data))
+            for i in range(ROBOTS):
+                probe.record(f"/robot_{i}/cmd_vel", Twist, convert=lambda m: (m.linear.x, m.angular.z))
             wait_until(lambda: len(probe.received(f"/vicon/robot_{ROBOTS - 1}/robot_{ROBOTS - 1}")) > 0, 30, "poses")
             yield probe
         finally:
@@ -103,8 +105,8 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     the rim can deflect one behind it, or wedge it), so the test reads each robot's path from
     the pose topic and judges it by that. The node acts at 10 Hz on poses published at 10 Hz,
     so a robot counts as having entered only if its centre was 3 cm inside the circle. A robot
-    that did not enter ends at the target or held up against a stopped one, never stopped in
-    the open.
+    that entered is commanded to stand (read from its cmd_vel: one held up behind it may still
+    shove it); one that did not ends at the target or held up against a stopped one.
     """
     probe = swarm
     start = fresh_start(probe)
@@ -126,10 +128,12 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     closest = np.array([np.linalg.norm(p[:, :2] - center, axis=1).min() for p in tracks])
     entered, passed = closest < radius - 0.03, closest > radius
     assert entered.any(), closest
-    before = np.array([p[np.searchsorted(p[:, 2], p[-1, 2] - 2.0), :2] for p in tracks])
-    assert (np.linalg.norm(end - before, axis=1)[entered] < 0.01).all(), (closest, before, end)  # stopped
-    assert (np.linalg.norm(end[entered] - center, axis=1) <= radius + 0.05).all(), (closest, end)
+    # switched to stop: commanded to stand for the last 2 s (20 commands at 10 Hz) of simulated time
+    last_cmds = [np.array(probe.received(f"/robot_{i}/cmd_vel")[-20:]) for i in np.flatnonzero(entered)]
+    assert all(len(c) == 20 and (c == 0).all() for c in last_cmds), last_cmds
     gap = np.linalg.norm(end[:, None] - end[None], axis=-1)
+    pushed = (gap[entered][:, passed] < 2 * RADIUS + 0.05).any(1)  # a held-up robot may shove a stopped one
+    assert ((np.linalg.norm(end[entered] - center, axis=1) <= radius + 0.05) | pushed).all(), (closest, end)
     held_up = (gap[passed][:, entered] < 2 * RADIUS + 0.05).any(1)
     arrived = np.linalg.norm(end[passed] - target, axis=1) < 0.6
     assert (arrived | held_up).all(), (closest, end)
