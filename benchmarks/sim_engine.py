@@ -33,7 +33,7 @@ import numpy as np
 from swarm_sim_node.arena import Arena, load_arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.robot_model import V_MAX, W_MAX
-from swarmgail import ARENA_DIR, REPO_ROOT
+from swarm_sim_node.workspace import ARENA_DIR, REPO_ROOT
 from timing import FULL, QUICK, Protocol, best_rate
 
 ENVS = (1, 64, 1024, 4096)

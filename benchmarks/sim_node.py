@@ -31,7 +31,7 @@ import sys
 import time
 from dataclasses import dataclass
 
-from swarmgail import ARENA_DIR
+from swarm_sim_node.workspace import ARENA_DIR
 
 ROBOTS = (3, 30, 100)
 PUBLISH_RATE = 10.0

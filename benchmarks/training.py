@@ -40,9 +40,9 @@ def _isolate_ros() -> None:
 def _demonstrations(cfg):
     from gail_trainer.demonstrations import from_rollout
     from gail_trainer.swarm_task import mission_arena
-    from gail_trainer.rollouts import rollout_script
+    from swarm_bags.rollout import rollout_script
     from swarm_behaviors.script import load_script
-    from swarmgail import MISSION_DIR
+    from swarm_sim_node.workspace import MISSION_DIR
 
     script = load_script(MISSION_DIR / f"{cfg.mission}.demo.json")
     rollout = rollout_script(script, arena=mission_arena(cfg.mission), n_envs=cfg.demo_rollouts,
@@ -70,7 +70,7 @@ def _ros_rate(cfg, demos) -> tuple[float, list[float]]:
     import rclpy
 
     from gail_trainer.lockstep_launch import lockstep_nodes
-    from gail_trainer.ros_node import GailTrainerNode
+    from gail_trainer.lockstep_client import GailTrainerNode
     from gail_trainer.swarm_task import default_arena_path
 
     with lockstep_nodes((cfg.envs,), robots=cfg.robots, arena_file=default_arena_path(cfg.mission),

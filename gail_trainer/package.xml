@@ -9,6 +9,7 @@
   <exec_depend>swarm_sim_node</exec_depend>
   <exec_depend>swarm_behaviors</exec_depend>
   <exec_depend>feature_aggregator</exec_depend>
+  <exec_depend>swarm_bags</exec_depend>
   <exec_depend>turtlebot_controller</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -11,7 +11,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["numpy", "swarm_sim_node", "swarm_behaviors", "feature_aggregator", "turtlebot_controller"],
+    install_requires=["numpy", "swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags", "turtlebot_controller"],
     zip_safe=True,
     maintainer="SwarmGAIL developers",
     maintainer_email="swarmgail@example.org",

@@ -146,10 +146,10 @@ def make_bag(path: Path, *, n_robots: int = 2, mission: str = "foraging", steps:
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Bool, Float32, Float32MultiArray, String, UInt8
 
-    from swarmgail import ARENA_DIR
-    from swarmgail.bags import topics as T
-    from swarmgail.bags.session import Session, read_arena_file
-    from swarmgail.bags.writer import BagWriter
+    from swarm_sim_node.workspace import ARENA_DIR
+    from swarm_bags import topics as T
+    from swarm_bags.session import Session, read_arena_file
+    from swarm_bags.writer import BagWriter
 
     session = Session(mission=mission, arena=read_arena_file(ARENA_DIR / f"{mission}.json"), n_robots=n_robots,
                       seed=5, source="test")

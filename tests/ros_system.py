@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
 from swarm_sim_node.spin import BackgroundNode
-from swarmgail import ARENA_DIR
+from swarm_sim_node.workspace import ARENA_DIR
 from swarmgail.node_params import write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor
 from swarmgail.ros_env import apply_ros_defaults

@@ -18,12 +18,12 @@ import pytest
 from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from swarm_behaviors.missions import demo_script
-from gail_trainer.rollouts import rollout_script
+from swarm_bags.rollout import rollout_script
 from swarm_sim_node.robot_model import LIDAR_RANGE, OBS_LABELS, RADIUS, SECTOR_WIDTH
 from swarm_sim_node.scan import sectors_from_scan
-from swarmgail.bags import topics as T
-from swarmgail.bags.reader import read_bag
-from swarmgail.bags.trajectories import bag_rollout, bag_script, episode_start_ns, recorded_rollout
+from swarm_bags import topics as T
+from swarm_bags.reader import read_bag
+from swarm_bags.trajectories import bag_rollout, bag_script, episode_start_ns, recorded_rollout
 
 pytestmark = pytest.mark.ros
 LIDAR = slice(OBS_LABELS.index("lidar_front_left"), OBS_LABELS.index("lidar_front_right") + 1)

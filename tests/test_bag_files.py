@@ -17,10 +17,10 @@ from pathlib import Path
 import pytest
 from bag_testing import make_bag
 
-from swarmgail.bags.errors import BagError
-from swarmgail.bags.info import bag_info
-from swarmgail.bags.reader import read_bag
-from swarmgail.bags.recover import recover_bag
+from swarm_bags.errors import BagError
+from swarm_bags.info import bag_info
+from swarm_bags.reader import read_bag
+from swarm_bags.recover import recover_bag
 from swarmgail.cli import main as cli
 
 
@@ -177,7 +177,7 @@ def test_bag_without_a_session_is_refused(tmp_path, capsys):
 
 def test_writer_refuses_an_existing_path_and_unknown_types(tmp_path):
     make_bag(tmp_path / "x")
-    from swarmgail.bags.writer import BagWriter
+    from swarm_bags.writer import BagWriter
 
     with pytest.raises(BagError, match="exists already"):
         BagWriter(tmp_path / "x")

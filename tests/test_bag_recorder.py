@@ -18,7 +18,7 @@ import time
 import pytest
 from bag_testing import ShmGuard, publisher, read_log, stop, swarmgail, wait_for
 
-from swarmgail.bags.reader import read_bag
+from swarm_bags.reader import read_bag
 
 pytestmark = pytest.mark.ros
 

@@ -13,12 +13,12 @@ import pytest
 
 from swarm_sim_node.missions import MISSIONS
 from swarm_behaviors.missions import demo_script
-from gail_trainer.rollouts import rollout_script
-from swarmgail import BAG_DIR
-from swarmgail.bags import topics as T
-from swarmgail.bags.info import bag_info
-from swarmgail.bags.reader import read_bag
-from swarmgail.bags.trajectories import bag_rollout, bag_rollouts, bag_script, recorded_rollout
+from swarm_bags.rollout import rollout_script
+from swarm_sim_node.workspace import BAG_DIR
+from swarm_bags import topics as T
+from swarm_bags.info import bag_info
+from swarm_bags.reader import read_bag
+from swarm_bags.trajectories import bag_rollout, bag_rollouts, bag_script, recorded_rollout
 
 
 @pytest.fixture(scope="module", params=MISSIONS)

@@ -14,14 +14,14 @@ import pytest
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from swarmgail import ARENA_DIR
-from swarmgail.bags import topics as T
-from swarmgail.bags.errors import BagError
-from swarmgail.bags.session import Session, read_arena_file
-from swarmgail.bags.trajectories import bag_rollout, bag_rollouts, bag_script, load_demonstration
-from swarmgail.bags.writer import BagWriter
+from swarm_sim_node.workspace import ARENA_DIR
+from swarm_bags import topics as T
+from swarm_bags.errors import BagError
+from swarm_bags.session import Session, read_arena_file
+from swarm_bags.trajectories import bag_rollout, bag_rollouts, bag_script, load_demonstration
+from swarm_bags.writer import BagWriter
 from swarm_behaviors.commands import Command
-from gail_trainer.rollouts import rollout_script
+from swarm_bags.rollout import rollout_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
 
 SCRIPT = DemoScript(events=(

@@ -98,7 +98,7 @@ def test_malformed_parameter_files_name_the_file(tmp_path):
 
 
 def test_the_shipped_parameter_files_are_valid():
-    from swarmgail import CONFIG_DIR
+    from swarm_sim_node.workspace import CONFIG_DIR
     for node in ("swarm_sim", "swarm_behaviors", "feature_aggregator"):
         assert node in read_params_file(CONFIG_DIR / f"{node}.yaml")
 

@@ -17,15 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from feature_aggregator.features import AVERAGE_SPEED
-from swarm_sim_node.missions import MISSIONS
-from swarm_sim_node.arena import Arena, load_arena
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
-
+from swarm_bags.rollout import Rollout, env_seeds, rollout_script
 from swarm_behaviors.missions import demo_script
+from swarm_sim_node.arena import Arena, load_arena
+from swarm_sim_node.missions import MISSIONS
+from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
+from swarm_sim_node.workspace import ARENA_DIR
 
-from .rollouts import Rollout, env_seeds, rollout_script, run_policy
+from .rollouts import run_policy
 
-DEFAULT_ARENA_DIR = Path(__file__).resolve().parents[2] / "ros2_ws" / "config" / "arenas"
 """The mission arenas in a source checkout: ``ros2_ws/config/arenas/<mission>.json``."""
 
 
@@ -50,7 +50,7 @@ def mission_returns(mission: str, arena: Arena, *, seeds: Sequence[int], n_robot
     return demo, rand
 
 
-def returns_table(*, arena_dir: str | Path = DEFAULT_ARENA_DIR, seeds: Sequence[int] = range(5),
+def returns_table(*, arena_dir: str | Path = ARENA_DIR, seeds: Sequence[int] = range(5),
                   n_robots: int = 3, duration: float = 51.0, control_period: float = 1.0,
                   missions: Sequence[str] = MISSIONS) -> str:
     """The Markdown table of demonstration vs random-policy returns (mean +- std over seeds)."""
@@ -77,7 +77,7 @@ def _mean_std(values: np.ndarray) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m gail_trainer.demo_returns", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--arena-dir", default=str(DEFAULT_ARENA_DIR), help="directory of <mission>.json arenas")
+    parser.add_argument("--arena-dir", default=str(ARENA_DIR), help="directory of <mission>.json arenas")
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(5)), help="one rollout per seed")
     parser.add_argument("--robots", type=int, default=3)
     parser.add_argument("--duration", type=float, default=51.0, help="episode length (s)")

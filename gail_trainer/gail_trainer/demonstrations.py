@@ -40,7 +40,7 @@ class Demonstrations:
 
 def from_rollout(rollout, *, source: str, names: Sequence[str] = ()) -> Demonstrations:
     """Demonstrations from one :class:`gail_trainer.rollouts.Rollout` (actions normalised as the policy acts)."""
-    from swarmgail.bags import rollout_to_trajectories
+    from swarm_bags.trajectories import rollout_to_trajectories
 
     trajs = rollout_to_trajectories(rollout, action_map=to_normalized)
     return Demonstrations(trajectories=tuple(trajs), returns=tuple(np.asarray(rollout.rewards).sum(0).tolist()),
@@ -60,7 +60,7 @@ def bag_demonstrations(path: str | Path, *, mission: str, n_rollouts: int = 5,
     recorded run); a bag without commands (a PPO rollout, or robots driven by
     ``cmd_vel``) is one rollout read from its recorded topics.
     """
-    from swarmgail.bags import bag_rollout, bag_script, load_demonstration, recorded_rollout
+    from swarm_bags.trajectories import bag_rollout, bag_script, load_demonstration, recorded_rollout
 
     bag = load_demonstration(path, mission=mission)
     source = SESSION_SOURCES.get(bag.session.source, "human")

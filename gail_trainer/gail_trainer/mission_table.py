@@ -26,7 +26,7 @@ from swarm_sim_node.missions import MISSIONS
 
 def demonstration_for(mission: str) -> Path | None:
     """The first shipped demonstration bag of ``mission``, if any."""
-    from swarmgail import BAG_DIR
+    from swarm_sim_node.workspace import BAG_DIR
 
     found = sorted(p.parent for p in (BAG_DIR / mission).glob("*/metadata.yaml"))
     return found[0] if found else None
@@ -46,9 +46,9 @@ def run_mission(mission: str, out: str, timesteps: int | None, seed: int) -> tup
                           **extra)
         train(cfg, progress=False)
         return mission, _shown(bag), time.perf_counter() - start
-    from .rollouts import rollout_script
+    from swarm_bags.rollout import rollout_script
     from swarm_behaviors.script import load_script
-    from swarmgail import MISSION_DIR
+    from swarm_sim_node.workspace import MISSION_DIR
 
     from .swarm_task import mission_arena
 
@@ -62,7 +62,7 @@ def run_mission(mission: str, out: str, timesteps: int | None, seed: int) -> tup
 
 
 def _shown(path: Path) -> str:
-    from swarmgail import REPO_ROOT
+    from swarm_sim_node.workspace import REPO_ROOT
 
     try:
         return str(path.resolve().relative_to(REPO_ROOT))

@@ -15,10 +15,10 @@ from pathlib import Path
 import torch as th
 from stable_baselines3 import PPO
 
+from swarm_bags.rollout_bag import write_rollout_bag
 from turtlebot_controller.policy_runtime import load_policy
 
 from .config import TrainConfig
-from .rollout_bags import write_rollout_bag
 from .rollouts import run_policy, runtime_actor
 from .run_files import RunFiles, open_run
 from .sim_backend import SimBackend, episode_seed

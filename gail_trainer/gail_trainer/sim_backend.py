@@ -5,7 +5,7 @@ A backend simulates E environments of N robots as one or more *shards* (one
 ``lockstep_node``); the trainer sees their envs concatenated. Shard ``k`` of a
 reset from ``seed`` is respawned from :func:`shard_seed` ``(seed, k)`` on every
 backend, so the same seed and shard sizes give the same trajectories in-process
-and over ROS (:class:`gail_trainer.ros_node.LockstepClientNode`).
+and over ROS (:class:`gail_trainer.lockstep_client.GailTrainerNode`).
 """
 from __future__ import annotations
 
@@ -72,7 +72,7 @@ class LocalSim:
         return SimState.concat([sim.reset(shard_seed(seed, k)) for k, sim in enumerate(self._sims)])
 
     def reset_envs(self, seeds: Sequence[int]) -> SimState:
-        """Respawn env e from ``seeds[e]`` alone, as ``gail_trainer.rollouts.rollout_script`` does."""
+        """Respawn env e from ``seeds[e]`` alone, as ``swarm_bags.rollout.rollout_script`` does."""
         if len(seeds) != self.n_envs:
             raise ValueError(f"need one seed per env ({self.n_envs}), got {len(seeds)}")
         parts = np.split(np.asarray(seeds), self._cuts)

@@ -28,7 +28,7 @@ def default_arena_path(mission: str) -> Path:
     """The shipped arena of ``mission``: ``ros2_ws/config/arenas/<mission>.json``."""
     if mission not in MISSIONS:
         raise ValueError(f"mission: unknown {mission!r}; expected one of {', '.join(MISSIONS)}")
-    from swarmgail import ARENA_DIR
+    from swarm_sim_node.workspace import ARENA_DIR
     return ARENA_DIR / f"{mission}.json"
 
 

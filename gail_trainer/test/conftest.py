@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from swarmgail import BAG_DIR
+from swarm_sim_node.workspace import BAG_DIR
 
 
 def shipped_bag(mission: str) -> Path:

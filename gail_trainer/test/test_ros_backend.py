@@ -5,7 +5,7 @@ import rclpy
 from std_msgs.msg import Float64MultiArray
 
 from gail_trainer.lockstep_launch import lockstep_nodes
-from gail_trainer.ros_node import GailTrainerNode
+from gail_trainer.lockstep_client import GailTrainerNode
 from gail_trainer.sim_backend import LocalSim
 from gail_trainer.swarm_task import SwarmTask, default_arena_path, mission_arena
 from gail_trainer.swarm_vec_env import SwarmVecEnv

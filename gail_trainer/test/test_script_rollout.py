@@ -4,7 +4,8 @@ import pytest
 
 from feature_aggregator.features import N_FEATURES, SwarmFeatures
 from feature_aggregator.rewards import feature_reward
-from gail_trainer.rollouts import rollout_script, run_policy
+from gail_trainer.rollouts import run_policy
+from swarm_bags.rollout import rollout_script
 from gail_trainer.swarm_task import mission_arena
 from swarm_behaviors.commands import Command, CommandError
 from swarm_behaviors.controller import SwarmBehaviors

@@ -9,7 +9,7 @@ from gail_trainer.sim_backend import LocalSim
 from gail_trainer.spaces import to_normalized, to_physical
 from gail_trainer.swarm_task import SwarmTask, mission_arena
 from gail_trainer.swarm_vec_env import SwarmVecEnv
-from gail_trainer.rollouts import rollout_script
+from swarm_bags.rollout import rollout_script
 from swarm_behaviors.script import parse_script
 
 

@@ -1,10 +1,8 @@
-"""The SwarmGAIL workspace: Python orchestrator (no launch files) and the `swarmgail` CLI."""
-from pathlib import Path
+"""The SwarmGAIL workspace: Python orchestrator (no launch files) and the `swarmgail` CLI.
 
-WORKSPACE = Path(__file__).resolve().parent.parent
-"""The ros2_ws directory."""
-CONFIG_DIR = WORKSPACE / "config"
-ARENA_DIR = CONFIG_DIR / "arenas"
-MISSION_DIR = CONFIG_DIR / "missions"
-REPO_ROOT = WORKSPACE.parent
-BAG_DIR = REPO_ROOT / "bags"
+The orchestrator is on top of every other package and nothing imports it; its
+configuration paths come from :mod:`swarm_sim_node.workspace`.
+"""
+from swarm_sim_node.workspace import ARENA_DIR, BAG_DIR, CONFIG_DIR, MISSION_DIR, REPO_ROOT, WORKSPACE
+
+__all__ = ["ARENA_DIR", "BAG_DIR", "CONFIG_DIR", "MISSION_DIR", "REPO_ROOT", "WORKSPACE"]

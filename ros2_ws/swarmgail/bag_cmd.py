@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarmgail.bags.errors import BagError
+from swarm_bags.errors import BagError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,8 +19,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarmgail.bags.info import bag_info, format_info
-    from swarmgail.bags.recover import recover_bag
+    from swarm_bags.info import bag_info, format_info
+    from swarm_bags.recover import recover_bag
 
     try:
         if args.bag_command == "info":

@@ -12,8 +12,8 @@ import argparse
 import sys
 
 from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_beacons
-
-from swarmgail.command_client import EXIT_REJECTED, publish_message
+from swarm_behaviors.command_client import EXIT_REJECTED
+from swarmgail.ros2_cli import publish_message
 
 
 def parse_beacon(text: str) -> dict:

@@ -11,9 +11,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarmgail import ARENA_DIR
-from swarmgail.bags.errors import BagError
-from swarmgail.bags.session import Session, read_arena_file
+from swarm_sim_node.workspace import ARENA_DIR
+from swarm_bags.errors import BagError
+from swarm_bags.session import Session, read_arena_file
 
 DEFAULT_ROBOTS = 3
 
@@ -52,7 +52,7 @@ def fallback_session(args: argparse.Namespace) -> Session | None:
 def run(args: argparse.Namespace) -> int:
     import rclpy
 
-    from swarmgail.bags.recorder_node import BagRecorder, spin_recorder
+    from swarm_bags.recorder_node import BagRecorder, spin_recorder
 
     try:
         if args.out.exists():

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from swarmgail import ARENA_DIR, CONFIG_DIR, MISSION_DIR
+from swarm_sim_node.workspace import ARENA_DIR, CONFIG_DIR, MISSION_DIR
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers
 from swarmgail.ros_env import apply_ros_defaults, describe
@@ -158,7 +158,7 @@ def _watch(supervisor: Supervisor, args: argparse.Namespace, mission: str, arena
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from swarmgail.bags.session import Session
+    from swarm_bags.session import Session
     from swarmgail.sim_status import SimStatus
 
     session = Session(mission=mission, arena=arena, n_robots=args.robots,

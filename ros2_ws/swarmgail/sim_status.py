@@ -3,7 +3,7 @@
 Subscribes ``/clock`` and ``/swarm/reward``; :meth:`SimStatus.line` is the simulated
 time, the real-time factor over the last few seconds (simulated seconds per wall
 second) and the latest reward with the running return. Publishes the session (see
-:mod:`swarmgail.bags.session`) once, latched, so a recorder started later knows what
+:mod:`swarm_bags.session`) once, latched, so a recorder started later knows what
 it records; its ``extra["orchestrator"]`` (host, pid, wall-clock start) tells two
 ``swarmgail sim`` runs in one domain apart.
 
@@ -27,10 +27,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float32, String
 
 from swarm_sim_node import topics
-from swarmgail.bags.errors import BagError
-from swarmgail.bags.recorder_node import SESSION_QOS
-from swarmgail.bags.session import Session
-from swarmgail.bags.topics import SESSION
+from swarm_bags.errors import BagError
+from swarm_bags.recorder_node import SESSION_QOS
+from swarm_bags.session import Session
+from swarm_bags.topics import SESSION
 
 RTF_WINDOW = 5.0
 """Wall seconds over which the real-time factor is measured."""

@@ -14,8 +14,8 @@ import sys
 import time
 
 from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_command
-
-from swarmgail.command_client import EXIT_REJECTED, publish_message
+from swarm_behaviors.command_client import EXIT_REJECTED
+from swarmgail.ros2_cli import publish_message
 
 
 def parse_robots(text: str):

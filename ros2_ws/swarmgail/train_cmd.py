@@ -20,7 +20,7 @@ import sys
 from gail_trainer.config import add_config_arguments, config_from_args
 from gail_trainer.run_files import RunConflict
 
-from swarmgail import REPO_ROOT
+from swarm_sim_node.workspace import REPO_ROOT
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -4,6 +4,6 @@ The pure, batched numpy core: :mod:`swarm_behaviors.commands` (the JSON command 
 schema), :mod:`swarm_behaviors.controller` (the behaviours), :mod:`swarm_behaviors.script`
 (demonstration timelines) and :mod:`swarm_behaviors.missions` (the scripted demonstrations of the six missions).
 The ROS node is a thin shell around them. Replaying a script in-process with features and
-rewards (``gail_trainer.rollouts.rollout_script``) lives with the trainer: this package
+rewards (``swarm_bags.rollout.rollout_script``) lives with the trainer: this package
 depends on the simulator only.
 """

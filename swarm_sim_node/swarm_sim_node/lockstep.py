@@ -99,7 +99,7 @@ class LockstepSim:
 
     def reset_envs(self, seeds) -> SimState:
         """Respawn env e from ``numpy.random.default_rng(seeds[e])`` alone (the per-env seeding of
-        ``gail_trainer.rollouts.rollout_script``, so both start from the same positions)."""
+        ``swarm_bags.rollout.rollout_script``, so both start from the same positions)."""
         sim = self.sim
         if len(seeds) != self.n_envs:
             raise ValueError(f"need one seed per env ({self.n_envs}), got {len(seeds)}")

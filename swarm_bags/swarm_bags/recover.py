@@ -1,6 +1,6 @@
 """``swarmgail bag recover``: turn a bag whose recorder died into a complete, indexed bag.
 
-Everything :func:`swarmgail.bags.reader.scan_mcap` can read (every intact chunk,
+Everything :func:`swarm_bags.reader.scan_mcap` can read (every intact chunk,
 in any order, of a file without summary, footer or metadata.yaml, truncated or with
 damaged chunks) is rewritten into a fresh MCAP file with summary and indexes, and
 metadata.yaml is regenerated (session included in ``custom_data``). The original

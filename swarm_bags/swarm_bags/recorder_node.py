@@ -376,12 +376,3 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3) -
     if info is None:
         raise BagError("stopped before the recording started (no session or clock yet); nothing was written")
     return info
-
-
-def main(args=None) -> int:
-    """Console entry: the same as ``swarmgail record``."""
-    import sys
-
-    from swarmgail.cli import main as cli_main
-
-    return cli_main(["record", *(sys.argv[1:] if args is None else args)])

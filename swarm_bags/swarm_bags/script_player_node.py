@@ -18,7 +18,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from swarm_behaviors.script import ScriptEvent
-from swarmgail.bags import topics as T
+from . import topics as T
 
 
 class ScriptPlayer(Node):

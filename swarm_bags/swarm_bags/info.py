@@ -9,7 +9,7 @@ The return is the sum of ``/swarm/reward``; when the session gives the episode
 (``episode_start`` and ``duration``), only over the episode's steps: the rewards
 logged from half a control period after the start to half a period after its end
 (the reward of the initial state, published at the start, is not a step's), as
-the rollouts of :mod:`swarmgail.bags.trajectories` count it.
+the rollouts of :mod:`swarm_bags.trajectories` count it.
 """
 from __future__ import annotations
 

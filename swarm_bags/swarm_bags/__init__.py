@@ -8,10 +8,16 @@ self-describing.
 
 Modules: :mod:`.writer` (crash-safe writer), :mod:`.reader` (tolerant reader),
 :mod:`.recover` (rebuild a bag whose recorder died), :mod:`.info` (summary and
-problems), :mod:`.trajectories` (bag -> ``imitation`` trajectories),
-:mod:`.recorder_node` (the rclpy recorder), :mod:`.session`, :mod:`.topics`,
-:mod:`.metadata`. Only the recorder imports rclpy's node machinery; reading decodes
-with ``rclpy.serialization``.
+problems), :mod:`.rollout` (the episode type, and a script re-executed in-process),
+:mod:`.trajectories` (bag -> rollouts and ``imitation`` trajectories),
+:mod:`.rollout_bag` (a rollout written as a bag), :mod:`.session`, :mod:`.topics`,
+:mod:`.metadata`; the nodes :mod:`.recorder_node` (the rclpy recorder) and
+:mod:`.script_player_node` with :mod:`.demo_recording` (a scripted demonstration played
+through running nodes and recorded). Only the nodes import rclpy's node machinery;
+reading decodes with ``rclpy.serialization``.
+
+The package depends on the simulator, behaviours and feature packages only; the
+trainer and the ``swarmgail`` command line build on it.
 """
 import importlib
 
@@ -21,6 +27,7 @@ _EXPORTS = {
     "Session": "session", "BagWriter": "writer", "bag_rollout": "trajectories", "bag_rollouts": "trajectories",
     "bag_script": "trajectories", "bag_trajectories": "trajectories", "load_demonstration": "trajectories",
     "recorded_rollout": "trajectories", "rollout_to_trajectories": "trajectories",
+    "Rollout": "rollout", "rollout_script": "rollout", "write_rollout_bag": "rollout_bag",
 }
 """Public names and their modules; imported on first use (trajectories pull in torch via imitation)."""
 __all__ = sorted(_EXPORTS)

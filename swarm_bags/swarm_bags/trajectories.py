@@ -11,7 +11,7 @@ w rad/s) command over the control period (physical units, not normalised).
 Re-execution (:func:`bag_rollout`, :func:`bag_rollouts`): the accepted
 ``/swarm/command`` and ``/swarm/beacons`` messages with their times since the
 episode start (plus one physics step: see :func:`bag_script`) become a :class:`~swarm_behaviors.script.DemoScript`
-(:func:`bag_script`), which ``gail_trainer.rollouts.rollout_script`` runs in the
+(:func:`bag_script`), which ``swarm_bags.rollout.rollout_script`` runs in the
 fast in-process simulator with new seeds; seed ``s`` gives env seeds ``s, s+1, ...``
 and defaults to the session's seed. This path is exact: the same bag and seed give
 bit-identical arrays to running the same script in-process with that seed, and
@@ -44,7 +44,6 @@ from imitation.data.types import TrajectoryWithRew
 
 from feature_aggregator.joint_obs import joint_obs
 from swarm_behaviors.commands import CommandError, parse_beacons, parse_command
-from gail_trainer.rollouts import Rollout, rollout_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.robot_model import clamp_action
@@ -53,6 +52,7 @@ from swarm_sim_node.ros_messages import quaternion_to_yaw
 from . import topics as T
 from .errors import BagError
 from .reader import Bag, read_bag
+from .rollout import Rollout, rollout_script
 from .session import EPISODE_START_KEY
 
 

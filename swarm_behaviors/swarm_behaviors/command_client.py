@@ -1,6 +1,6 @@
 """Send one command or beacon set to the behaviours node and wait for its answer.
 
-Shared by ``swarmgail teleop`` and ``swarmgail beacon``: publish a std_msgs/String on
+Used by ``swarmgail teleop`` and ``swarmgail beacon`` (and any client of the interface): publish a std_msgs/String on
 ``/swarm/command`` or ``/swarm/beacons`` once a subscriber is matched, then wait for
 the matching reply on ``/swarm/command_status`` (by ``id`` for commands; the next
 ``beacons`` reply for beacon sets, which carry no id).
@@ -78,25 +78,3 @@ def send(topic: str, data: str, *, kind: str, command_id: str | None, timeout: f
         return Reply(replies[0])
     finally:
         rclpy.try_shutdown()
-
-
-def publish_message(topic: str, message: dict, *, kind: str, command_id: str | None, timeout: float,
-                    dry_run: bool = False) -> int:
-    """Send a checked ``message`` on ``topic`` and print the behaviours node's answer; the exit status.
-
-    With ``dry_run``, print the JSON and the equivalent ``ros2 topic pub --once`` line instead.
-    """
-    import sys
-
-    from swarmgail.ros2_cli import ros2_pub_line
-    from swarmgail.ros_env import apply_ros_defaults
-
-    text = json.dumps(message)
-    if dry_run:
-        print(text)
-        print(ros2_pub_line(topic, text))
-        return EXIT_ACCEPTED
-    apply_ros_defaults()
-    reply = send(topic, text, kind=kind, command_id=command_id, timeout=timeout)
-    print(reply.text(), file=sys.stdout if reply.exit_code == EXIT_ACCEPTED else sys.stderr)
-    return reply.exit_code

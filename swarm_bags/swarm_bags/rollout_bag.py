@@ -2,9 +2,9 @@
 
 A PPO policy's rollouts become demonstrations for GAIL exactly as recorded human
 demonstrations do (paper IV-C): each episode is one rosbag2 MCAP bag written with
-``swarmgail.bags.BagWriter``, holding the session (source ``"ppo"``) and the
+``swarm_bags.BagWriter``, holding the session (source ``"ppo"``) and the
 interface topics at the simulator's clock, laid out so that
-``swarmgail.bags.recorded_rollout`` reads the rollout's arrays back:
+``swarm_bags.recorded_rollout`` reads the rollout's arrays back:
 
 * ``/clock`` every physics step;
 * at each control step ``t_k`` (k = 0..T): ``/vicon/robot_i/robot_i`` and
@@ -25,7 +25,7 @@ import numpy as np
 from swarm_sim_node.arena import Arena
 from swarm_sim_node.robot_model import OBS_LABELS
 
-from .rollouts import Rollout
+from .rollout import Rollout
 
 
 BUMPER = OBS_LABELS.index("bumper")
@@ -41,10 +41,10 @@ def write_rollout_bag(path: str | Path, rollout: Rollout, env: int, *, arena: Ar
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Bool, Float32, Float32MultiArray, String, UInt8
 
-    from swarmgail.bags import topics as T
-    from swarmgail.bags.metadata import SESSION_KEY
-    from swarmgail.bags.session import Session
-    from swarmgail.bags.writer import BagWriter
+    from . import topics as T
+    from .metadata import SESSION_KEY
+    from .session import Session
+    from .writer import BagWriter
 
     n_steps, n = rollout.acts.shape[0], rollout.acts.shape[2]
     cp, dt = int(round(control_period * 1e9)), int(round(physics_dt * 1e9))
