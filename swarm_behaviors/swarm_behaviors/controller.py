@@ -27,7 +27,14 @@ with ``v`` scaled by ``max(cos e, 0)`` so a robot facing away turns in place fir
   every step: a robot pushed out of its place, or whose neighbour left, resumes.
   "Touching" means centre distance below ``2 * RADIUS + CONTACT_GAP``. A moving come
   robot that bumps into a robot veers right as deploy does (our addition: without it
-  two robots meeting head-on, or three in a row, push each other forever).
+  two robots meeting head-on, or three in a row, push each other forever). A come robot
+  that has not got ``PROGRESS`` (2 cm) closer to its target for ``STALL_TIME`` (3 s),
+  e.g. one in the pocket between two standing robots, *detours*: it heads for the free
+  direction nearest its target's bearing, turning clockwise (the other robots within
+  ``DETOUR_RANGE`` block the headings towards their bodies), so it follows the boundary
+  of the robots in its way until it gets closer to the target than ever before; a
+  detour without progress for ``DETOUR_TIME`` (20 s) switches to the other side. A
+  detouring robot boxed in (no free heading at all) stands still, settled, until a way opens.
 * **leave** (target): straight away from the target at ``cap``; on a bumper contact it
   switches to random (and starts a random turn).
 * **deploy**: towards the centroid of its own Voronoi cell (sites = the robots of its
@@ -81,6 +88,14 @@ VEER_ANGLE = 0.6
 """Clockwise offset (rad) of deploy's desired heading after touching a robot."""
 VEER_TIME = 1.0
 """How long (s) deploy and come veer after a contact with a robot."""
+PROGRESS = 0.02
+"""Come counts as progressing when it gets this much (m) closer to its target than at its last mark."""
+STALL_TIME = 3.0
+"""Seconds without progress after which an unsettled come robot starts a detour."""
+DETOUR_TIME = 20.0
+"""Seconds a detour may go without progress before it switches to the other side."""
+DETOUR_RANGE = 2 * RADIUS + CONTACT_GAP + 0.15
+"""Robots whose centres are within this distance (m) shape a detouring robot's heading."""
 
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX2 = np.uint64(0x94D049BB133111EB)
@@ -143,6 +158,9 @@ class SwarmBehaviors:
         self.turning = np.zeros((e, n))
         self._turn_rate = np.zeros((e, n))
         self._veer = np.zeros((e, n))
+        self._mark = np.full((e, n), np.inf)
+        self._stall = np.zeros((e, n))
+        self._detour = np.zeros((e, n), dtype=np.int8)
         self._keys = np.zeros(e, dtype=np.uint64)
         self._draws = np.zeros((e, n), dtype=np.uint64)
         self._robot_salt = _mix(np.arange(n, dtype=np.uint64) * _GOLDEN + _GOLDEN)[None, :]
@@ -176,6 +194,9 @@ class SwarmBehaviors:
         self.turning[m] = 0.0
         self._turn_rate[m] = 0.0
         self._veer[m] = 0.0
+        self._mark[m] = np.inf
+        self._stall[m] = 0.0
+        self._detour[m] = 0
         if env_mask is None:
             self._beacons = ()
             self._inside = np.zeros((self.n_envs, self.n_robots, 0), dtype=bool)
@@ -248,6 +269,9 @@ class SwarmBehaviors:
         self.turning[mask] = 0.0
         self._turn_rate[mask] = 0.0
         self._veer[mask] = 0.0
+        self._mark[mask] = np.inf
+        self._stall[mask] = 0.0
+        self._detour[mask] = 0
 
     # ------------------------------------------------------------- acting
 
@@ -362,10 +386,75 @@ class SwarmBehaviors:
                 settled = grown
         self.settled = settled
         moving = sel & ~settled
-        heading, free = self._slide(self._veer_heading(moving, bumper, touching, bearing, dt), pos, touching)
+        detour = self._update_detour(moving, settled, dist, dt)
+        heading = self._veer_heading(moving & ~detour, bumper, touching, bearing, dt)
+        if detour.any():
+            way, boxed = self._detour_heading(detour, pos, bearing)
+            heading = np.where(detour, way, heading)
+            settled = settled | boxed
+            self.settled = settled
+            moving &= ~boxed
+        heading, free = self._slide(heading, pos, touching)
         self._drive(moving, theta, heading, speed * free, v, w)
         v[settled] = 0.0
         w[settled] = 0.0
+
+    def _update_detour(self, moving, settled, dist, dt) -> np.ndarray:
+        """(E, N) bool: the moving come robots that detour this step (stall bookkeeping first).
+
+        A robot progresses when it gets PROGRESS closer than its mark (the mark then
+        moves there); one that has not progressed for STALL_TIME s starts a detour
+        (clockwise first), one whose detour has not progressed for DETOUR_TIME s
+        switches side; progress or settling ends the detour.
+        """
+        progressed = moving & (dist < self._mark - PROGRESS)
+        self._mark[progressed] = dist[progressed]
+        self._stall[progressed] = 0.0
+        self._detour[progressed | settled] = 0
+        self._stall[settled] = 0.0
+        waiting = moving & ~progressed
+        self._stall[waiting] += dt
+        start = waiting & (self._detour == 0) & (self._stall >= STALL_TIME)
+        switch = waiting & (self._detour != 0) & (self._stall >= DETOUR_TIME)
+        self._detour[start] = -1
+        self._detour[switch] = -self._detour[switch]
+        self._stall[start | switch] = 0.0
+        return moving & (self._detour != 0)
+
+    def _detour_heading(self, detour, pos, bearing) -> np.ndarray:
+        """Heading (E, N) of detouring robots: the free direction nearest ``bearing`` on their detour side.
+
+        Every other robot within DETOUR_RANGE blocks the headings within
+        ``arcsin(2 RADIUS / d)`` of its direction (d the centre distance: the tangents to
+        its body grown by this robot's); the robot turns from the bearing to its target
+        clockwise (side -1) or counter-clockwise (+1) until a heading is free, so it
+        follows the boundary of the robots in its way, keeping them on its left (right),
+        and leaves it where the way to the target opens. Also returns (E, N) bool: the
+        detouring robots boxed in (every heading blocked), which stand still until a way opens.
+        """
+        envs, robots = np.nonzero(detour)
+        p = pos[envs, robots]
+        rel = pos[envs] - p[:, None, :]
+        d = np.hypot(rel[..., 0], rel[..., 1])
+        near = (d < DETOUR_RANGE) & (np.arange(self.n_robots)[None, :] != robots[:, None])
+        toward = np.arctan2(rel[..., 1], rel[..., 0])
+        half = np.where(near, np.arcsin(np.clip(2 * RADIUS / np.maximum(d, 1e-9), 0.0, 1.0)), 0.0)
+        side = self._detour[envs, robots].astype(float)[:, None]
+        start = bearing[envs, robots][:, None]
+        # candidates (robots, 1 + N): the bearing and each near robot's edge on the detour side
+        cand = np.concatenate((start, toward + side * half), axis=1)
+        turn = np.mod(side * (cand - start), 2.0 * np.pi)
+        turn[:, 0] = 0.0
+        gap = np.abs(_wrap(cand[:, :, None] - toward[:, None, :]))
+        overlap = np.where(near[:, None, :], np.maximum(half[:, None, :] - gap, 0.0), 0.0).max(-1)
+        overlap[:, 1:][~near] = np.inf
+        free = overlap <= 1e-9
+        pick = np.argmin(np.where(free, turn, np.inf), axis=1)
+        out = np.array(bearing)
+        out[envs, robots] = np.take_along_axis(cand, pick[:, None], axis=1)[:, 0]
+        boxed = np.zeros_like(detour)
+        boxed[envs, robots] = ~free.any(1)
+        return out, boxed
 
     def _deploy(self, sel, pos, theta, bumper, touching, dt, v, w) -> None:
         envs = np.flatnonzero(sel.any(1))
