@@ -7,10 +7,19 @@ matches every publisher (best effort if any publisher is best effort, transient
 local if all are, so latched topics are replayed to it), and stores the publishers'
 offered QoS in the bag.
 
-Time base (the session's ``clock``): "sim" stamps every message with the latest
-``/clock`` time received (ROS sim time, what ``ros2 bag record --use-sim-time``
-does); "wall" with the time it was received (Unix ns). "auto" picks sim when a
-``/clock`` message arrives before the session is settled, wall otherwise.
+Time base (the session's ``clock``): "sim" stamps every message with the simulated
+time that was current when DDS received it (ROS sim time, what ``ros2 bag record
+--use-sim-time`` does): the latest time a ``/clock`` message or the header stamp of a
+stamped message (odometry, pose, scan) told, among those whose reception time (the
+``received_timestamp`` DDS takes, before this process gets to the message) precedes
+the message's, and never earlier than the message's own header stamp. A message
+received after the newest such time mark waits in a short queue until a later mark
+(or ``PENDING_WAIT`` s, as when the simulation is paused) says which time it belongs
+to. So the stamps do not depend on how far this process has fallen behind, nor on a
+``/clock`` message held up in transport (100 robots recorded on a busy machine used to
+be logged up to 1 s late, and seconds early). "wall" stamps each message with the time
+it was received (Unix ns). "auto" picks sim when a ``/clock`` message arrives before
+the session is settled, wall otherwise.
 
 Start-up: the recording starts once the session is known, either given (``session``)
 or received on the latched ``/swarm/session`` (then ``fallback_session`` is used if
@@ -21,7 +30,9 @@ recorder that never starts leaves nothing behind.
 """
 from __future__ import annotations
 
+import bisect
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -38,12 +49,17 @@ from . import topics as T
 from .errors import BagError
 from .metadata import INFINITE, SESSION_KEY, qos_profile
 from .session import Session
+from .stamps import HEADER_TYPES, header_stamp_ns
 from .writer import CHUNK_SIZE, FLUSH_PERIOD, BagWriter
 
 DEPTH = 1000
 """History depth of the recorder's subscriptions (messages queued while it writes)."""
 BUFFER_LIMIT = 200_000
 """Messages kept while waiting for the session; more are dropped (and counted)."""
+PENDING_WAIT = 1.0
+"""Seconds (wall, since reception) a message waits for the next /clock before it takes the latest one."""
+CLOCK_MARKS = 10_000
+"""(reception time, clock) pairs of the latest /clock messages kept to stamp late-taken messages by."""
 CLOCK_WAIT = 2.0
 """Seconds (wall) the "auto" clock waits for a first /clock message once the session is known."""
 SESSION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -131,8 +147,16 @@ class BagRecorder(Node):
             self._wanted.update(T.interface_topics(n_robots, scan=scan))
         self._subscribed: dict[str, Any] = {}
         self._topic_info: dict[str, tuple[str, list[dict[str, Any]]]] = {}
-        self._buffer: list[tuple[str, bytes, int | None, int, int]] = []
-        """Messages before the start: topic, data, sim time, received and source wall time (ns)."""
+        self._buffer: list[tuple[str, bytes, int, int]] = []
+        """Messages before the start: topic, data, received and source wall time (ns)."""
+        self._marks_received: deque[int] = deque(maxlen=CLOCK_MARKS)
+        self._marks_clock: deque[int] = deque(maxlen=CLOCK_MARKS)
+        """Time marks: reception wall time (ns) of /clock and stamped messages, in reception order,
+        and the latest simulated time (ns) known then."""
+        self._pending: deque[tuple[str, bytes, int, int]] = deque()
+        """Sim-clock messages received after the newest time mark: topic, data, reception time, own stamp."""
+        self._stamped: set[str] = set()
+        """Subscribed topics whose messages carry a header stamp."""
         self._sim_now: int | None = None
         self._first_sim: int | None = None
         self._start_ns: int | None = None
@@ -197,6 +221,8 @@ class BagRecorder(Node):
                              reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             self._topic_info[topic] = (msgtype, [qos_to_dict(i.qos_profile) for i in infos])
+            if msgtype in HEADER_TYPES:
+                self._stamped.add(topic)
             try:
                 cls = T.message_class(msgtype)
             except ValueError as exc:
@@ -234,30 +260,65 @@ class BagRecorder(Node):
     # ------------------------------------------------------------ messages
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        received = int(info["received_timestamp"])
+        told = None
         if topic == T.CLOCK:
             msg = deserialize_message(data, ClockMsg)
-            now = msg.clock.sec * 10**9 + msg.clock.nanosec
+            told = msg.clock.sec * 10**9 + msg.clock.nanosec
             if self._sim_now is None:
-                self._first_sim = now
-            self._sim_now = now if self._sim_now is None else max(self._sim_now, now)
+                self._first_sim = told
+            self._sim_now = told if self._sim_now is None else max(self._sim_now, told)
+        elif topic in self._stamped:
+            told = header_stamp_ns(data)
+        if told is not None and (not self._marks_received or received >= self._marks_received[-1]):
+            self._release_pending(before=received)
+            self._marks_received.append(received)
+            self._marks_clock.append(max(told, self._marks_clock[-1]) if self._marks_clock else told)
         if self.writer is None:
             if self.finished:
                 return
             if not self.keep_early:
                 return
             if len(self._buffer) < BUFFER_LIMIT:
-                self._buffer.append((topic, data, self._sim_now, int(info["received_timestamp"]),
-                                     int(info["source_timestamp"])))
+                self._buffer.append((topic, data, received, int(info["source_timestamp"])))
             else:
                 self.dropped += 1
             return
         if self.session.clock == "sim":
-            stamp = self._sim_now if self._sim_now is not None else self._start_ns
-            self.writer.write(topic, data, stamp, stamp)
+            own = told if told is not None else 0
+            if told is None and self._marks_received and received >= self._marks_received[-1]:
+                self._pending.append((topic, data, received, own))
+                if len(self._pending) > BUFFER_LIMIT:
+                    self._write_sim(*self._pending.popleft())
+                return
+            self._write_sim(topic, data, received, own)
         else:
-            stamp = int(info["received_timestamp"])
-            self.writer.write(topic, data, stamp, int(info["source_timestamp"]))
+            self.writer.write(topic, data, received, int(info["source_timestamp"]))
+            self._check_duration(received)
+
+    def _clock_at(self, received: int) -> int:
+        """The simulated time (ns) known when a message was received at wall time ``received`` (ns)."""
+        marks = self._marks_received
+        if marks and received >= marks[-1]:
+            return self._marks_clock[-1]
+        if len(marks) > 1 and received >= marks[-2]:
+            return self._marks_clock[-2]
+        k = bisect.bisect_right(marks, received) - 1
+        if k < 0:
+            return self._first_sim if self._first_sim is not None else self._start_ns
+        return self._marks_clock[k]
+
+    def _write_sim(self, topic: str, data: bytes, received: int, own: int) -> None:
+        stamp = max(self._clock_at(received), own)
+        if self._start_ns is not None:
+            stamp = max(stamp, self._start_ns)
+        self.writer.write(topic, data, stamp, stamp)
         self._check_duration(stamp)
+
+    def _release_pending(self, *, before: int) -> None:
+        """Write the waiting messages received before wall time ``before`` (ns)."""
+        while self._pending and self._pending[0][2] < before:
+            self._write_sim(*self._pending.popleft())
 
     def _check_duration(self, stamp: int) -> None:
         if self.duration is not None and not self.finished and stamp - self._start_ns >= self.duration * 1e9:
@@ -269,6 +330,8 @@ class BagRecorder(Node):
         if self.writer is None and not self.finished:
             self._maybe_start()
         if self.writer is not None:
+            if self._pending:
+                self._release_pending(before=time.time_ns() - int(PENDING_WAIT * 1e9))
             self.writer.maybe_flush()
             if self.session.clock == "wall":
                 self._check_duration(time.time_ns())
@@ -309,8 +372,8 @@ class BagRecorder(Node):
 
     def _start(self, clock: str) -> None:
         sim = clock == "sim"
-        stamped = [(t, d, (s if s is not None else self._first_sim) if sim else r, r if sim else src)
-                   for t, d, s, r, src in self._buffer]
+        stamped = [(t, d, max(self._clock_at(r), header_stamp_ns(d) if t in self._stamped else 0) if sim else r,
+                    r if sim else src) for t, d, r, src in self._buffer]
         self._buffer = []
         now = self._sim_now if sim else time.time_ns()
         start = min([now, *(s for _, _, s, _ in stamped)])
@@ -335,6 +398,8 @@ class BagRecorder(Node):
         """Close the bag (summary, index, metadata.yaml); returns its metadata, None if it never started."""
         if self.writer is None:
             return None
+        if self._pending and not self.writer.closed:
+            self._release_pending(before=2**63 - 1)
         return self.writer.close()
 
 

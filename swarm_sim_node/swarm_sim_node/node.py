@@ -52,6 +52,7 @@ from std_srvs.srv import Trigger
 
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
+from swarm_sim_node.cdr_cache import Field, SerializedMessages
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.qos import publisher_events, subscription_events
 from swarm_sim_node.robot_model import V_MAX, W_MAX
@@ -172,22 +173,33 @@ class SwarmSimNode(Node):
         self._color_pubs = pubs(UInt8, topics.GROUND_COLOR)
         self._pose_pubs = pubs(PoseStamped, topics.POSE)
         angle_min, increment = beam_angles(self._beams)
-        self._odom_msgs, self._scan_msgs, self._pose_msgs = [], [], []
+        odoms, scans, poses = [], [], []
         for i in range(n):
             odom = Odometry()
             odom.header.frame_id = topics.WORLD_FRAME
             odom.child_frame_id = topics.robot_topic(topics.BASE_FRAME, i)
-            self._odom_msgs.append(odom)
+            odoms.append(odom)
             scan = LaserScan()
             scan.header.frame_id = topics.robot_topic(topics.LASER_FRAME, i)
             scan.angle_min, scan.angle_increment = angle_min, increment
             scan.angle_max = angle_min + increment * (self._beams - 1)
             scan.scan_time = self._publish_every * self.physics_dt
             scan.range_min, scan.range_max = 0.0, float(self._range_max)
-            self._scan_msgs.append(scan)
+            scan.ranges = array.array("f", bytes(4 * self._beams))
+            scans.append(scan)
             pose = PoseStamped()
             pose.header.frame_id = topics.WORLD_FRAME
-            self._pose_msgs.append(pose)
+            poses.append(pose)
+        stamp = {"sec": Field(_setter("header.stamp.sec"), "<i4"),
+                 "nanosec": Field(_setter("header.stamp.nanosec"), "<u4")}
+        def pose_fields(prefix: str) -> dict[str, Field]:
+            return {name: Field(_setter(f"{prefix}.{path}"), "<f8") for name, path in (
+                ("x", "position.x"), ("y", "position.y"), ("qz", "orientation.z"), ("qw", "orientation.w"))}
+        self._odom_data = SerializedMessages(odoms, {
+            **stamp, **pose_fields("pose.pose"),
+            "v": Field(_setter("twist.twist.linear.x"), "<f8"), "w": Field(_setter("twist.twist.angular.z"), "<f8")})
+        self._pose_data = SerializedMessages(poses, {**stamp, **pose_fields("pose")})
+        self._scan_data = SerializedMessages(scans, {**stamp, "ranges": Field(_set_ranges, "<f4", self._beams)})
         self._bool_msgs = (Bool(data=False), Bool(data=True))
         self._color_msgs = tuple(UInt8(data=c) for c in range(256))
         msg_type = TwistStamped if stamped else Twist
@@ -249,35 +261,28 @@ class SwarmSimNode(Node):
         """Publish every robot's odom, scan, bumper, ground colour and pose, stamped with the clock."""
         sim = self.sim
         sec, nanosec = split_ns(self.clock_ns)
-        stamp = self._stamp
-        stamp.sec, stamp.nanosec = sec, nanosec
         pos = sim.pos[0]
-        xs, ys = pos[:, 0].tolist(), pos[:, 1].tolist()
-        qz, qw = (q.tolist() for q in yaw_to_quaternion(sim.theta[0]))
-        speed = sim.speed[0].tolist()
-        turn = sim.cmd[0, :, 1].tolist()
         bumper = sim.read_bumper()[0].tolist()
         color = sim.ground_color()[0].tolist()
         ranges = cast_scan(sim.pos, sim.theta, beams=self._beams, range_max=self._range_max)[0]
+        for data in (self._odom_data, self._pose_data, self._scan_data):
+            data.set("sec", sec)
+            data.set("nanosec", nanosec)
+        qz, qw = yaw_to_quaternion(sim.theta[0])
+        for data in (self._odom_data, self._pose_data):
+            data.set("x", pos[:, 0])
+            data.set("y", pos[:, 1])
+            data.set("qz", qz)
+            data.set("qw", qw)
+        self._odom_data.set("v", sim.speed[0])
+        self._odom_data.set("w", sim.cmd[0, :, 1])
+        self._scan_data.set("ranges", ranges)
         for i in range(self.n_robots):
-            odom = self._odom_msgs[i]
-            odom.header.stamp = stamp
-            pose = odom.pose.pose
-            pose.position.x, pose.position.y = xs[i], ys[i]
-            pose.orientation.z, pose.orientation.w = qz[i], qw[i]
-            odom.twist.twist.linear.x = speed[i]
-            odom.twist.twist.angular.z = turn[i]
-            self._odom_pubs[i].publish(odom)
-            scan = self._scan_msgs[i]
-            scan.header.stamp = stamp
-            scan.ranges = array.array("f", ranges[i].tobytes())
-            self._scan_pubs[i].publish(scan)
+            self._odom_pubs[i].publish(self._odom_data.data(i))
+            self._scan_pubs[i].publish(self._scan_data.data(i))
             self._bumper_pubs[i].publish(self._bool_msgs[bumper[i]])
             self._color_pubs[i].publish(self._color_msgs[color[i]])
-            msg = self._pose_msgs[i]
-            msg.header.stamp = stamp
-            msg.pose = pose
-            self._pose_pubs[i].publish(msg)
+            self._pose_pubs[i].publish(self._pose_data.data(i))
 
     # ------------------------------------------------------------ services
 
@@ -314,6 +319,21 @@ class SwarmSimNode(Node):
         self.paused = False
         response.success, response.message = True, f"running from t={self.clock_ns / 1e9:.3f} s"
         return response
+
+
+def _setter(path: str):
+    """A function setting the dotted attribute ``path`` of a message to a value."""
+    *parents, leaf = path.split(".")
+
+    def set_field(msg, value) -> None:
+        for name in parents:
+            msg = getattr(msg, name)
+        setattr(msg, leaf, value)
+    return set_field
+
+
+def _set_ranges(scan: LaserScan, values) -> None:
+    scan.ranges = array.array("f", np.asarray(values, dtype=np.float32).tobytes())
 
 
 def main(args=None) -> int:

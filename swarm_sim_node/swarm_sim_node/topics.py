@@ -31,8 +31,13 @@ WORLD_FRAME = "world"
 BASE_FRAME = "robot_{i}/base_link"
 LASER_FRAME = "robot_{i}/laser"
 
-SENSOR_DEPTH = 10
-"""History depth of the simulator's publishers."""
+SENSOR_DEPTH = 100
+"""History depth of the simulator's publishers (10 s of sensor messages at 10 Hz).
+
+A reliable writer can resend only what is still in its history, and FastDDS asks for
+lost samples only after a heartbeat (every 3 s by default): with 10 messages, a sample
+dropped in transport while a busy subscriber's process was descheduled was gone before
+anyone asked for it (100 robots recorded on a loaded machine lost 45 of 57,400)."""
 INPUT_DEPTH = 100
 """History depth of subscriptions that must not drop data when their node lags behind."""
 
