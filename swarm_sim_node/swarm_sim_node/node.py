@@ -8,7 +8,10 @@ achieved forward speed and turn rate), ``/robot_i/scan`` (sensor_msgs/LaserScan 
 other robots, :func:`swarm_sim_node.scan.cast_scan`), ``/robot_i/bumper`` (std_msgs/Bool,
 contact since the previous message), ``/robot_i/ground_color`` (std_msgs/UInt8) and
 ``/vicon/robot_i/robot_i`` (geometry_msgs/PoseStamped, frame ``world``); and
-``/clock`` after every physics step. Every stamp is the simulated clock, which counts
+``/clock`` after every physics step. Scans are cast and published only while some
+robot's scan topic has a subscriber (the lidar of 100 robots is a third of the node's
+time). Messages are published as prebuilt CDR bytes
+(:class:`~swarm_sim_node.cdr_cache.SerializedMessages`), which halves the cost of a publish. Every stamp is the simulated clock, which counts
 physics steps since the node started and never runs backwards (a reset restarts the
 episode, not the clock).
 
@@ -45,6 +48,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, UInt8
@@ -200,8 +204,8 @@ class SwarmSimNode(Node):
             "v": Field(_setter("twist.twist.linear.x"), "<f8"), "w": Field(_setter("twist.twist.angular.z"), "<f8")})
         self._pose_data = SerializedMessages(poses, {**stamp, **pose_fields("pose")})
         self._scan_data = SerializedMessages(scans, {**stamp, "ranges": Field(_set_ranges, "<f4", self._beams)})
-        self._bool_msgs = (Bool(data=False), Bool(data=True))
-        self._color_msgs = tuple(UInt8(data=c) for c in range(256))
+        self._bool_data = tuple(serialize_message(Bool(data=b)) for b in (False, True))
+        self._color_data = tuple(serialize_message(UInt8(data=c)) for c in range(256))
         msg_type = TwistStamped if stamped else Twist
         for i in range(n):
             self.create_subscription(msg_type, topics.robot_topic(topics.CMD_VEL, i),
@@ -264,7 +268,10 @@ class SwarmSimNode(Node):
         pos = sim.pos[0]
         bumper = sim.read_bumper()[0].tolist()
         color = sim.ground_color()[0].tolist()
-        ranges = cast_scan(sim.pos, sim.theta, beams=self._beams, range_max=self._range_max)[0]
+        scans = any(pub.get_subscription_count() for pub in self._scan_pubs)
+        if scans:
+            self._scan_data.set("ranges", cast_scan(sim.pos, sim.theta, beams=self._beams,
+                                                    range_max=self._range_max)[0])
         for data in (self._odom_data, self._pose_data, self._scan_data):
             data.set("sec", sec)
             data.set("nanosec", nanosec)
@@ -276,12 +283,12 @@ class SwarmSimNode(Node):
             data.set("qw", qw)
         self._odom_data.set("v", sim.speed[0])
         self._odom_data.set("w", sim.cmd[0, :, 1])
-        self._scan_data.set("ranges", ranges)
         for i in range(self.n_robots):
             self._odom_pubs[i].publish(self._odom_data.data(i))
-            self._scan_pubs[i].publish(self._scan_data.data(i))
-            self._bumper_pubs[i].publish(self._bool_msgs[bumper[i]])
-            self._color_pubs[i].publish(self._color_msgs[color[i]])
+            if scans:
+                self._scan_pubs[i].publish(self._scan_data.data(i))
+            self._bumper_pubs[i].publish(self._bool_data[bumper[i]])
+            self._color_pubs[i].publish(self._color_data[color[i]])
             self._pose_pubs[i].publish(self._pose_data.data(i))
 
     # ------------------------------------------------------------ services

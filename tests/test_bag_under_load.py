@@ -1,0 +1,120 @@
+"""Recording a crowd while the recorder is starved: nothing missing, every message logged at its own time.
+
+Issue 10, item 7: 100 robots recorded on a loaded machine lost 45 of 57,400 stamped
+messages and were logged up to 1 s late. The faults are injected deterministically:
+
+* over real DDS, the recorder process is frozen (SIGSTOP) for 2.5 s in the middle of a
+  recording of the simulator node; the simulator's publishers must keep enough history
+  for the reliable protocol to hand over everything published meanwhile (it used to
+  keep 1 s), so the bag must hold every stamped odometry and pose message of the window;
+* in-process, a recorder node is handed messages late and out of order (as a process
+  that fell behind takes them): their log times must still be the simulated time at
+  their reception, which here equals their header stamps.
+
+Judged by the bag's stamps and counts, never by wall time.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import time
+
+import pytest
+import rclpy
+from bag_testing import ShmGuard, stop, swarmgail, wait_for
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from rclpy.serialization import serialize_message
+from ros_system import SIM, arena_path, running_nodes
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool
+
+from swarm_bags import topics as T
+from swarm_bags.reader import read_bag
+from swarm_bags.recorder_node import BagRecorder
+from swarm_bags.session import Session
+from swarm_bags.stamps import header_stamp_ns, stamp_report
+
+ROBOTS = 20
+FREEZE = 2.5
+"""Seconds (wall) the recorder is frozen: longer than the simulator's history used to last (1 s)."""
+
+
+@pytest.mark.ros
+def test_a_frozen_recorder_loses_no_stamped_message(tmp_path):
+    guard = ShmGuard()
+    params = {"swarm_sim": {"robots": ROBOTS, "arena_file": arena_path("crowd"), "rate_factor": 1.0}}
+    bag_dir = tmp_path / "bag"
+    with running_nodes([SIM], params, tmp_path / "logs"):
+        rec = swarmgail(["record", "--out", str(bag_dir), "--duration", "8", "--mission", "standing_still",
+                         "--arena", arena_path("crowd"), "--robots", str(ROBOTS), "--session-timeout", "0.5"],
+                        log_dir=tmp_path, name="recorder")
+        try:
+            guard.note(rec.pid)
+            wait_for(lambda: bag_dir.exists() or rec.poll() is not None, timeout=60, what="the recording to start")
+            time.sleep(2.0)
+            rec.send_signal(signal.SIGSTOP)
+            time.sleep(FREEZE)
+            rec.send_signal(signal.SIGCONT)
+            assert rec.wait(120) == 0, (tmp_path / "recorder.err").read_text()
+        finally:
+            if rec.poll() is None:
+                rec.send_signal(signal.SIGCONT)
+                stop(rec, signal.SIGINT)
+    guard.cleanup()
+    bag = read_bag(bag_dir)
+    report = stamp_report(bag)
+    assert report.topics == 2 * ROBOTS and report.period == pytest.approx(0.1)
+    assert report.window[1] - report.window[0] >= 6.0  # the freeze lies inside the window
+    assert report.missing == 0 and report.duplicates == 0, report
+    for m in bag.messages:  # never logged before the time it was made
+        if m.topic in T.interface_topics(ROBOTS) and m.msgtype in ("nav_msgs/msg/Odometry",
+                                                                   "geometry_msgs/msg/PoseStamped"):
+            assert m.log_time >= header_stamp_ns(m.data)
+
+
+def _clock(t_ns: int) -> bytes:
+    return serialize_message(Clock(clock=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9)))
+
+
+def _odom(t_ns: int) -> bytes:
+    m = Odometry()
+    m.header.stamp = Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9)
+    return serialize_message(m)
+
+
+def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time(tmp_path):
+    """DDS received step k's /clock, then robot 0's odometry and bumper, 1 ms apart, for 30 steps;
+    the recorder takes them late: all odometry first, then the clock, then the bumpers."""
+    session = Session(mission="standing_still", arena={"version": 1, "mission": "standing_still"}, n_robots=1,
+                      control_period=1.0, seed=0, clock="sim", source="test", duration=None)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        rec = BagRecorder(out=tmp_path / "bag", session=session, clock="sim", context=context)
+        wall0, step = 1_700_000_000 * 10**9, 100_000_000
+        odom, bumper = T.robot_topic(0, "odom"), T.robot_topic(0, "bumper")
+        rec._stamped.add(odom)
+        for topic, msgtype in ((T.CLOCK, T.SWARM_TOPICS[T.CLOCK]), (odom, T.ROBOT_TYPES["odom"]),
+                               (bumper, T.ROBOT_TYPES["bumper"])):
+            rec._topic_info[topic] = (msgtype, [])
+        rec._on_message(T.CLOCK, _clock(0), {"received_timestamp": wall0 - 1, "source_timestamp": 0})
+        rec._maybe_start()
+        assert rec.started
+        arrivals = {k: wall0 + k * 7 * step for k in range(1, 31)}  # the sim ran at 1/7 real time
+        late = [(odom, _odom(k * step), arrivals[k] + 1_000_000) for k in arrivals]
+        late += [(T.CLOCK, _clock(k * step), arrivals[k]) for k in arrivals]
+        late += [(bumper, serialize_message(Bool(data=bool(k % 2))), arrivals[k] + 2_000_000) for k in arrivals]
+        for topic, data, received in late:
+            rec._on_message(topic, data, {"received_timestamp": received, "source_timestamp": received})
+        rec.close()
+        rec.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    bag = read_bag(tmp_path / "bag")
+    times = {t: [m.log_time for m in bag.messages if m.topic == t] for t in (T.CLOCK, odom, bumper)}
+    expected = [k * step for k in range(1, 31)]
+    assert sorted(times[odom]) == expected
+    assert sorted(times[bumper]) == expected
+    assert sorted(times[T.CLOCK]) == [0, *expected]
+    assert json.loads(bag.messages[0].decode().data)["mission"] == "standing_still"
