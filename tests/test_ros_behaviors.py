@@ -40,7 +40,7 @@ def swarm(tmp_path_factory):
             probe.record("/swarm/command_status", String, convert=lambda m: json.loads(m.data))
             for i in range(ROBOTS):
                 probe.record(f"/robot_{i}/cmd_vel", Twist, convert=lambda m: (m.linear.x, m.angular.z))
-            wait_until(lambda: len(probe.received(f"/vicon/robot_{ROBOTS - 1}/robot_{ROBOTS - 1}")) > 0, 30, "poses")
+            wait_until(lambda: all(probe.received(f"/vicon/robot_{i}/robot_{i}") for i in range(ROBOTS)), 30, "poses")
             yield probe
         finally:
             probe.close()
