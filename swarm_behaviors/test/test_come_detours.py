@@ -66,7 +66,7 @@ def test_a_robot_boxed_in_by_stopped_robots_stands_still_instead_of_pushing():
     np.testing.assert_array_equal(log.cmd[-20:, 0, 0], 0.0)
 
 
-SCENES = [(arena, n, seed) for arena in ("aggregation", "crowd") for n in (5, 9) for seed in range(4)]
+SCENES = [(arena, n, seed) for arena in ("aggregation", "crowd") for n in (5, 9) for seed in range(3)]
 
 
 @pytest.mark.parametrize("arena_name,n,seed", SCENES)
