@@ -2,7 +2,7 @@
 PY      := .venv/bin/python
 PIP     := .venv/bin/pip
 STAMP   := .venv/.installed
-PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator swarm_bags gail_trainer turtlebot_controller ros2_ws
+PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator swarm_bags gail_trainer turtlebot_controller swarm_ui ros2_ws
 MISSION ?= foraging
 ROBOTS  ?= 3
 

@@ -37,7 +37,8 @@ def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
     done = subprocess.run(sim_command("--duration", "8"), capture_output=True, text=True, timeout=90)
     assert done.returncode == 0, done.stdout + done.stderr
     started = dict(STARTED.findall(done.stdout))
-    assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator"}
+    assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator", "swarm_ui"}
+    assert re.search(r"^swarmgail sim: mission .*; open http://127\.0\.0\.1:\d+/$", done.stdout.splitlines()[0]), done.stdout
     assert STATUS.search(done.stdout), done.stdout
     assert done.stdout.rstrip().endswith("stopped cleanly")
     assert all(gone(int(pid)) for pid in started.values())
@@ -87,7 +88,7 @@ def test_a_second_sim_in_the_same_domain_gives_way_and_the_first_keeps_running()
                          r"another simulator) is already running in ROS_DOMAIN_ID=", second.stderr), second.stderr
         assert "did not stop cleanly" not in second.stderr, second.stderr
         started = dict(STARTED.findall(second.stdout))
-        assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator"}
+        assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator", "swarm_ui"}
         assert all(gone(int(pid)) for pid in started.values())
         assert first.poll() is None
         first.send_signal(signal.SIGINT)

@@ -27,14 +27,18 @@ the robots' initial state (``dt = 0``). A tick waits at most ``max_latency`` sec
 node time for a lagging stream before using the values it holds.
 
 Service ``~/reset`` (std_srvs/Trigger) starts a new episode: features, reward state and
-tick schedule start over with the next complete set of messages.
+tick schedule start over with the next complete set of messages. If the ``arena_file``
+parameter was changed since the last (re)load, the arena is read again first (bounds of
+the coverage grid, patches of the colour lookup; the mission stays); a file that does
+not load refuses the reset and keeps the old arena.
 
 Parameters (``ros2_ws/config/feature_aggregator.yaml``): ``robots``, ``arena_file``
 ("" = the empty 4 m x 4 m arena), ``mission`` ("" = the arena's), ``control_period``
 (s), ``max_latency`` (s), ``pose_topic``, ``odom_topic``, ``ground_color_topic``,
 ``ground_color_source`` (topic | arena), ``reliable`` (false: best-effort
 subscriptions, for drivers publishing sensor-data QoS), ``target_speed`` (m/s,
-controlled speed).
+controlled speed). Only ``arena_file`` may be changed while running (it takes effect
+at the next reset).
 """
 from __future__ import annotations
 
@@ -55,7 +59,7 @@ from feature_aggregator.rewards import TARGET_SPEED, MissionReward
 from swarm_sim_node.missions import MISSIONS
 from feature_aggregator.sampling import StampedSampler
 from swarm_sim_node import topics
-from swarm_sim_node.arena import Arena, load_arena
+from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.qos import subscription_events
 from swarm_sim_node.ros_messages import seconds_to_ns, stamp_to_ns
@@ -73,7 +77,8 @@ class FeatureAggregatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        p = {name: self.declare_parameter(name, default, READ_ONLY).value for name, default in (
+        p = {name: self.declare_parameter(name, default, None if name == "arena_file" else READ_ONLY).value
+             for name, default in (
             ("robots", 3), ("arena_file", ""), ("mission", ""), ("control_period", 1.0), ("max_latency", 0.5),
             ("pose_topic", topics.POSE), ("odom_topic", topics.ODOM), ("ground_color_topic", topics.GROUND_COLOR),
             ("ground_color_source", "topic"), ("reliable", True), ("target_speed", TARGET_SPEED))}
@@ -86,14 +91,15 @@ class FeatureAggregatorNode(Node):
         if p["ground_color_source"] not in COLOR_SOURCES:
             raise ValueError(f"ground_color_source must be one of {COLOR_SOURCES}, got {p['ground_color_source']!r}")
         self.n_robots = n
-        arena = load_arena(p["arena_file"]) if p["arena_file"] else Arena(mission="standing_still", name="empty")
+        self._arena_file = p["arena_file"]
+        arena = _load(self._arena_file)
         self.mission = p["mission"] or arena.mission
         if self.mission not in MISSIONS:
             raise ValueError(f"mission must be one of {MISSIONS}, got {self.mission!r}")
         self.control_period = p["control_period"]
-        self.features = SwarmFeatures(n_envs=1, n_robots=n, bounds=arena.bounds)
-        self.reward = MissionReward(mission=self.mission, n_envs=1, n_robots=n, target_speed=p["target_speed"])
-        self._color_lookup = SwarmSim(arena, n_envs=1, n_robots=1) if p["ground_color_source"] == "arena" else None
+        self._target_speed = p["target_speed"]
+        self._lookup_colors = p["ground_color_source"] == "arena"
+        self._use_arena(arena)
         self._colors = np.zeros((1, n), dtype=np.uint8)
         self.sampler = StampedSampler(n_streams=2 * n, period_ns=seconds_to_ns(self.control_period),
                                       latency_ns=seconds_to_ns(p["max_latency"]))
@@ -125,6 +131,13 @@ class FeatureAggregatorNode(Node):
         self.get_logger().info(f"{n} robots, mission {self.mission}, every {self.control_period:g} s, "
                                f"colour from {p['ground_color_source']}")
 
+    def _use_arena(self, arena: Arena) -> None:
+        """Build the feature, reward and colour-lookup cores for ``arena``."""
+        n = self.n_robots
+        self.features = SwarmFeatures(n_envs=1, n_robots=n, bounds=arena.bounds)
+        self.reward = MissionReward(mission=self.mission, n_envs=1, n_robots=n, target_speed=self._target_speed)
+        self._color_lookup = SwarmSim(arena, n_envs=1, n_robots=1) if self._lookup_colors else None
+
     def _add(self, stream: int, stamp, value) -> None:
         self.sampler.add(stream, stamp_to_ns(stamp.sec, stamp.nanosec), value)
         if self.sampler.complete:
@@ -149,12 +162,25 @@ class FeatureAggregatorNode(Node):
         self._reward_pub.publish(Float32(data=float(r[0])))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        path = self.get_parameter("arena_file").value
+        if path != self._arena_file:
+            try:
+                self._use_arena(_load(path))
+            except ArenaError as exc:
+                response.success, response.message = False, f"reset refused, arena_file {path!r}: {exc}"
+                self.get_logger().error(response.message)
+                return response
+            self._arena_file = path
         self.sampler.reset()
         self.features.reset()
         self.reward.reset()
         self._last_tick = None
         response.success, response.message = True, "features and reward restart with the next complete set of messages"
         return response
+
+
+def _load(path: str) -> Arena:
+    return load_arena(path) if path else Arena(mission="standing_still", name="empty")
 
 
 def main(args=None) -> int:

@@ -1,7 +1,8 @@
 """``swarmgail sim``: the simulated swarm as three ROS 2 nodes, started and watched by this process.
 
-Starts ``swarm_sim_node.node`` (simulator), ``swarm_behaviors.node`` (behaviours) and
-``feature_aggregator.node`` (features and reward), each its own process with
+Starts ``swarm_sim_node.node`` (simulator), ``swarm_behaviors.node`` (behaviours),
+``feature_aggregator.node`` (features and reward) and, unless ``--no-ui``,
+``swarm_ui.node`` (the browser tool, its URL on the first line), each its own process with
 parameters from ``ros2_ws/config/<node>.yaml`` (and ``config/missions/<mission>.yaml``
 when present) plus the command line, written to one ``--params-file``. Prints a live
 status line (simulated time, real-time factor, reward), publishes the latched
@@ -18,12 +19,13 @@ import argparse
 import math
 import os
 import shutil
+import socket
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from swarm_sim_node.workspace import ARENA_DIR, CONFIG_DIR, MISSION_DIR
+from swarm_sim_node.workspace import ARENA_DIR, BAG_DIR, CONFIG_DIR, MISSION_DIR
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers
 from swarmgail.ros_env import apply_ros_defaults, describe
@@ -33,7 +35,9 @@ NODES = (
     NodeSpec("swarm_behaviors", "swarm_behaviors.node"),
     NodeSpec("feature_aggregator", "feature_aggregator.node"),
 )
+UI_NODE = NodeSpec("swarm_ui", "swarm_ui.node")
 DEFAULT_MISSION = "foraging"
+DEFAULT_UI_PORT = 8765
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,6 +54,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--status-period", type=float, default=1.0, help="wall seconds between status lines")
     parser.add_argument("--log-dir", type=Path, default=None,
                         help="directory for the node logs (default: a fresh temporary directory)")
+    parser.add_argument("--no-ui", action="store_true", help="do not start the browser tool (swarm_ui node)")
+    parser.add_argument("--ui-port", type=int, default=DEFAULT_UI_PORT,
+                        help=f"port of the browser tool on 127.0.0.1 (default {DEFAULT_UI_PORT}; a free one if taken)")
 
 
 def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
@@ -65,6 +72,8 @@ def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
         raise ValueError(f"--seed must be in [0, 2**32), got {args.seed}")
     if args.duration is not None and not args.duration > 0:
         raise ValueError(f"--duration must be positive, got {args.duration}")
+    if not 0 <= args.ui_port <= 65535:
+        raise ValueError(f"--ui-port must be in [0, 65535], got {args.ui_port}")
     if not args.status_period > 0:
         raise ValueError(f"--status-period must be positive, got {args.status_period}")
     if args.mission is not None and args.mission not in MISSIONS:
@@ -86,39 +95,65 @@ def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
     return mission, path.resolve(), arena.to_dict()
 
 
-def parameters(args: argparse.Namespace, arena_path: Path, mission: str) -> dict:
-    """Every node's parameters: config files, then the values this command decides."""
+def parameters(args: argparse.Namespace, arena_path: Path, mission: str, ui: dict | None = None) -> dict:
+    """Every node's parameters: config files, then the values this command decides.
+
+    ``ui``: the browser tool's own parameters (port, directories); None leaves it out.
+    """
     common = {"robots": args.robots, "arena_file": str(arena_path)}
-    return node_parameters([n.name for n in NODES], mission=mission, config_dir=CONFIG_DIR, mission_dir=MISSION_DIR,
-                           overrides={
-                               "swarm_sim": {**common, "seed": args.seed, "rate_factor": float(args.rate_factor)},
-                               "swarm_behaviors": {**common, "seed": args.seed, "use_sim_time": True},
-                               "feature_aggregator": {**common, "mission": mission, "use_sim_time": True},
-                           })
+    overrides = {
+        "swarm_sim": {**common, "seed": args.seed, "rate_factor": float(args.rate_factor)},
+        "swarm_behaviors": {**common, "seed": args.seed, "use_sim_time": True},
+        "feature_aggregator": {**common, "mission": mission, "use_sim_time": True},
+    }
+    names = [n.name for n in NODES]
+    if ui is not None:
+        overrides[UI_NODE.name] = {**common, **ui}
+        names.append(UI_NODE.name)
+    return node_parameters(names, mission=mission, config_dir=CONFIG_DIR, mission_dir=MISSION_DIR,
+                           overrides=overrides)
+
+
+def ui_port(wanted: int) -> int:
+    """``wanted`` if it is free on 127.0.0.1, else a free port the system picks."""
+    for port in (wanted, 0):
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+            try:
+                sock.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return sock.getsockname()[1]
+    raise ValueError("no free port on 127.0.0.1 for the browser tool")
 
 
 def run(args: argparse.Namespace) -> int:
+    own_log_dir = args.log_dir is None
+    log_dir = Path(tempfile.mkdtemp(prefix="swarmgail-sim-")) if own_log_dir else args.log_dir
     try:
         mission, arena_path, arena = check_arguments(args)
-        params = parameters(args, arena_path, mission)
+        port = None if args.no_ui else ui_port(args.ui_port)
+        ui = None if port is None else {"port": port, "bag_dir": str(BAG_DIR), "arena_dir": str(log_dir / "arenas")}
+        params = parameters(args, arena_path, mission, ui)
     except (ValueError, ConfigError) as exc:
         print(f"swarmgail sim: error: {exc}", file=sys.stderr)
+        if own_log_dir:
+            shutil.rmtree(log_dir, ignore_errors=True)
         return 2
 
     env = apply_ros_defaults(dict(os.environ))
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
-    own_log_dir = args.log_dir is None
-    log_dir = Path(tempfile.mkdtemp(prefix="swarmgail-sim-")) if own_log_dir else args.log_dir
     log_dir.mkdir(parents=True, exist_ok=True)
     params_file = write_params_file(params, log_dir / "params.yaml")
-    supervisor = Supervisor(NODES, params_file=params_file, log_dir=log_dir, env=env)
+    specs = NODES if port is None else (*NODES, UI_NODE)
+    supervisor = Supervisor(specs, params_file=params_file, log_dir=log_dir, env=env)
     stop_request: list[int] = []
     previous = install_stop_handlers(stop_request.append)
     failed, taken = None, False
     try:
         supervisor.start()
+        page = "" if port is None else f"; open http://127.0.0.1:{port}/"
         print(f"swarmgail sim: mission {mission}, {args.robots} robots, seed {args.seed}, "
-              f"rate factor {args.rate_factor or 'unbounded'}; {describe(env)}", flush=True)
+              f"rate factor {args.rate_factor or 'unbounded'}; {describe(env)}{page}", flush=True)
         for proc in supervisor.processes:
             print(f"swarmgail sim: started {proc.name} (pid {proc.pid})", flush=True)
         print(f"swarmgail sim: node logs and parameters in {log_dir}", flush=True)

@@ -18,12 +18,23 @@ Every command and beacon set is answered on ``/swarm/command_status`` (std_msgs/
 "reason": "field: problem"}`` (``id`` is the command's, when it could be read). No
 message, however malformed, stops the node.
 
+It also publishes ``/swarm/behavior_state`` (std_msgs/String, JSON, latched:
+reliable, transient local, depth 1) whenever a behaviour, target or the beacon set
+changes, and at least every ``state_period`` seconds: ``{"stamp": ns, "behaviors":
+["stop", ...], "targets": [[x, y] | null, ...], "beacons": [beacon objects]}`` (one
+entry per robot; the node clock's stamp). Viewers such as the browser tool show it;
+no controller reads it.
+
 Service ``~/reset`` (std_srvs/Trigger): every robot back to stop, the arena's beacons
-restored, random draws re-seeded from ``seed``.
+restored, random draws re-seeded from ``seed``. If the ``arena_file`` parameter was
+changed since the last (re)load, the arena is read again first (for the bounds and
+beacons); a file that does not load refuses the reset and keeps the old arena.
 
 Parameters (``ros2_ws/config/swarm_behaviors.yaml``): ``robots``, ``arena_file`` ("" =
 the empty 4 m x 4 m arena), ``seed``, ``rate`` (Hz), ``pose_timeout`` (s),
-``pose_topic``, ``bumper_topic``, ``cmd_vel_topic``, ``cmd_vel_stamped``, ``reliable``.
+``pose_topic``, ``bumper_topic``, ``cmd_vel_topic``, ``cmd_vel_stamped``, ``reliable``,
+``state_period`` (s). Only ``arena_file`` may be changed while running (it takes effect
+at the next reset).
 """
 from __future__ import annotations
 
@@ -37,14 +48,14 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from swarm_behaviors.commands import MAX_ID_LENGTH, CommandError, decode, parse_beacons, parse_command
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
-from swarm_sim_node.arena import Arena, load_arena
+from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.qos import publisher_events, subscription_events
 from swarm_sim_node.ros_messages import quaternion_to_yaw
 from swarm_sim_node.spin import run_node
@@ -53,6 +64,9 @@ NODE_NAME = "swarm_behaviors"
 READ_ONLY = ParameterDescriptor(read_only=True)
 WARN_PERIOD = 5.0
 """Wall seconds between repeated warnings about the same robot."""
+STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""QoS of the latched ``/swarm/behavior_state``."""
+EMPTY_ARENA = Arena(mission="standing_still", name="empty")
 
 
 class SwarmBehaviorsNode(Node):
@@ -60,17 +74,19 @@ class SwarmBehaviorsNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        p = {name: self.declare_parameter(name, default, READ_ONLY).value for name, default in (
+        p = {name: self.declare_parameter(name, default, None if name == "arena_file" else READ_ONLY).value
+             for name, default in (
             ("robots", 3), ("arena_file", ""), ("seed", 0), ("rate", 10.0), ("pose_timeout", 1.0),
             ("pose_topic", topics.POSE), ("bumper_topic", topics.BUMPER), ("cmd_vel_topic", topics.CMD_VEL),
-            ("cmd_vel_stamped", False), ("reliable", True))}
+            ("cmd_vel_stamped", False), ("reliable", True), ("state_period", 1.0))}
         n = p["robots"]
         if not 1 <= n <= 1000:
             raise ValueError(f"robots must be in [1, 1000], got {n}")
         if not (math.isfinite(p["rate"]) and p["rate"] > 0 and p["pose_timeout"] > 0):
             raise ValueError(f"rate and pose_timeout must be positive, got {p['rate']}, {p['pose_timeout']}")
         self.n_robots = n
-        self.arena = load_arena(p["arena_file"]) if p["arena_file"] else Arena(mission="standing_still", name="empty")
+        self._arena_file = p["arena_file"]
+        self.arena = load_arena(self._arena_file) if self._arena_file else EMPTY_ARENA
         self._seed = p["seed"]
         self.behaviors = SwarmBehaviors(n_envs=1, n_robots=n, arena=self.arena, seed=self._seed)
         self._period = 1.0 / p["rate"]
@@ -101,6 +117,10 @@ class SwarmBehaviorsNode(Node):
         if self._stamped:
             for i, m in enumerate(self._cmd_msgs):
                 m.header.frame_id = topics.robot_topic(topics.BASE_FRAME, i)
+        self._state_pub = self.create_publisher(String, topics.BEHAVIOR_STATE, STATE_QOS)
+        self._state_period_ns = int(p["state_period"] * 1e9)
+        self._state_key = None
+        self._state_ns: int | None = None
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_timer(self._period, self._on_timer)
         self.get_logger().info(f"{n} robots, arena {p['arena_file'] or 'empty'!r}, commands at {p['rate']:g} Hz")
@@ -146,6 +166,16 @@ class SwarmBehaviorsNode(Node):
         self._status_pub.publish(String(data=json.dumps(status)))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        path = self.get_parameter("arena_file").value
+        if path != self._arena_file:
+            try:
+                arena = load_arena(path) if path else EMPTY_ARENA
+            except ArenaError as exc:
+                response.success, response.message = False, f"reset refused, arena_file {path!r}: {exc}"
+                self.get_logger().error(response.message)
+                return response
+            self.arena, self._arena_file = arena, path
+            self.behaviors = SwarmBehaviors(n_envs=1, n_robots=self.n_robots, arena=arena, seed=self._seed)
         self.behaviors.reset(seed=self._seed)
         self._bumper[...] = False
         self._last_act_ns = None
@@ -173,6 +203,19 @@ class SwarmBehaviorsNode(Node):
                 for i in np.flatnonzero(stale):
                     self._warn(i, f"no pose for {(now - self._pose_ns[i]) / 1e9:.1f} s: commanded to stand still")
         self._publish(cmd[0], now)
+        self._publish_state(now)
+
+    def _publish_state(self, now_ns: int) -> None:
+        """Publish ``/swarm/behavior_state`` if it changed or ``state_period`` has passed."""
+        b = self.behaviors
+        key = (b.behavior.tobytes(), np.nan_to_num(b.target, nan=1e9).tobytes(), b.beacons)
+        if key == self._state_key and self._state_ns is not None and now_ns - self._state_ns < self._state_period_ns:
+            return
+        self._state_key, self._state_ns = key, now_ns
+        targets = [None if np.isnan(t[0]) else [round(float(t[0]), 4), round(float(t[1]), 4)] for t in b.target[0]]
+        state = {"stamp": now_ns, "behaviors": b.behavior_names()[0].tolist(), "targets": targets,
+                 "beacons": [beacon.to_dict() for beacon in b.beacons]}
+        self._state_pub.publish(String(data=json.dumps(state)))
 
     def _publish(self, cmd: np.ndarray, now_ns: int) -> None:
         v, w = cmd[:, 0].tolist(), cmd[:, 1].tolist()

@@ -1,0 +1,1 @@
+"""The browser demonstration tool: live view, demonstration and arena-building stages, recording."""

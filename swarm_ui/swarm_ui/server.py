@@ -1,0 +1,180 @@
+"""The web server of the browser tool: static page, one WebSocket per page, scenes pushed at a fixed rate.
+
+aiohttp on its own asyncio loop in a daemon thread, so the rclpy executor keeps the
+main thread. The server knows nothing of ROS: it calls ``frame()`` for each scene,
+hands every message a page sends to ``on_action(client, message)``, and offers
+:meth:`UiServer.send` and :meth:`UiServer.broadcast`, which any thread may call.
+
+WebSocket protocol (JSON text frames): the server sends ``{"type": "scene", ...}``
+(:meth:`swarm_ui.scene.SceneState.frame`) every ``1 / scene_rate`` s to every page,
+and whatever the node broadcasts (``hello``, ``arena``, ``status``, ``reply``,
+``recording``); a page sends actions ``{"type": <action>, "req": <int>, ...}``
+(:mod:`swarm_ui.actions`).
+"""
+from __future__ import annotations
+
+import asyncio
+import itertools
+import json
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from aiohttp import WSMsgType, web
+
+STATIC_DIR = Path(__file__).resolve().parent / "static"
+SEND_TIMEOUT = 1.0
+"""Seconds a page may take to accept one scene before it is dropped from that round."""
+
+
+class UiServer:
+    """Serves ``static_dir`` and the WebSocket ``/ws`` on ``host:port`` (port 0: any free port).
+
+    Args:
+        frame: returns the next scene (a JSON-able dict); called on the server thread.
+        on_action: ``(client id, message dict)`` for every message a page sends.
+        on_connect: ``(client id)`` -> messages to send a new page first (hello, arena).
+        scene_rate: scenes per second pushed to every page.
+    """
+
+    def __init__(self, *, host: str, port: int, frame: Callable[[], dict[str, Any]],
+                 on_action: Callable[[int, dict[str, Any]], None],
+                 on_connect: Callable[[int], list[dict[str, Any]]], scene_rate: float,
+                 static_dir: Path = STATIC_DIR):
+        if not scene_rate > 0:
+            raise ValueError(f"scene_rate must be positive, got {scene_rate}")
+        self._frame, self._on_action, self._on_connect = frame, on_action, on_connect
+        self._period = 1.0 / scene_rate
+        self._static = static_dir
+        self._clients: dict[int, web.WebSocketResponse] = {}
+        self._ids = itertools.count(1)
+        self.frames_sent = 0
+        self._loop = asyncio.new_event_loop()
+        self._started = threading.Event()
+        self._error: BaseException | None = None
+        self._runner: web.AppRunner | None = None
+        self.port: int | None = None
+        self._thread = threading.Thread(target=self._run, args=(host, port), name="swarm_ui_web", daemon=True)
+        self._thread.start()
+        self._started.wait()
+        if self._error is not None:
+            raise ValueError(f"cannot serve the page on {host}:{port}: {self._error}") from None
+        self.host = host
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}/"
+
+    # ------------------------------------------------------------ thread
+
+    def _run(self, host: str, port: int) -> None:
+        asyncio.set_event_loop(self._loop)
+        try:
+            self._loop.run_until_complete(self._start(host, port))
+        except BaseException as exc:  # reported to the constructor
+            self._error = exc
+            self._started.set()
+            return
+        self._started.set()
+        pusher = self._loop.create_task(self._push())
+        try:
+            self._loop.run_forever()
+        finally:
+            pusher.cancel()
+            self._loop.run_until_complete(self._shutdown())
+            self._loop.close()
+
+    async def _start(self, host: str, port: int) -> None:
+        app = web.Application()
+        app.router.add_get("/", self._index)
+        app.router.add_get("/ws", self._websocket)
+        app.router.add_static("/static/", self._static)
+        self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
+        await self._runner.setup()
+        site = web.TCPSite(self._runner, host, port)
+        await site.start()
+        self.port = site._server.sockets[0].getsockname()[1]
+
+    async def _shutdown(self) -> None:
+        for ws in list(self._clients.values()):
+            await ws.close()
+        if self._runner is not None:
+            await self._runner.cleanup()
+
+    def close(self) -> None:
+        """Close every page's socket and stop the server thread."""
+        if self._loop.is_running():
+            self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(timeout=3.0)
+
+    # ------------------------------------------------------------ handlers
+
+    async def _index(self, request: web.Request) -> web.FileResponse:
+        return web.FileResponse(self._static / "index.html", headers={"Cache-Control": "no-cache"})
+
+    async def _websocket(self, request: web.Request) -> web.WebSocketResponse:
+        ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=1 << 20)
+        await ws.prepare(request)
+        client = next(self._ids)
+        for message in self._on_connect(client):
+            await ws.send_str(json.dumps(message))
+        self._clients[client] = ws
+        try:
+            async for msg in ws:
+                if msg.type != WSMsgType.TEXT:
+                    continue
+                try:
+                    data = json.loads(msg.data)
+                except json.JSONDecodeError as exc:
+                    await ws.send_str(json.dumps({"type": "reply", "ok": False, "message": f"not JSON: {exc}"}))
+                    continue
+                if isinstance(data, dict):
+                    self._on_action(client, data)
+        finally:
+            self._clients.pop(client, None)
+        return ws
+
+    async def _push(self) -> None:
+        """Send one scene to every page every period (the same text to all)."""
+        loop = self._loop
+        next_time = loop.time()
+        while True:
+            next_time += self._period
+            if self._clients:
+                text = json.dumps({"type": "scene", **self._frame()})
+                await self._send_all(text)
+                self.frames_sent += 1
+            await asyncio.sleep(max(0.0, next_time - loop.time()))
+            if loop.time() - next_time > self._period:  # fell behind: do not burst to catch up
+                next_time = loop.time()
+
+    async def _send_all(self, text: str, clients=None) -> None:
+        targets = list(self._clients.items()) if clients is None else clients
+        async def one(ws: web.WebSocketResponse) -> None:
+            try:
+                await asyncio.wait_for(ws.send_str(text), SEND_TIMEOUT)
+            except (ConnectionError, asyncio.TimeoutError, RuntimeError):
+                pass
+        await asyncio.gather(*(one(ws) for _, ws in targets))
+
+    # ------------------------------------------------------------ any thread
+
+    def broadcast(self, message: dict[str, Any]) -> None:
+        """Send ``message`` to every page (thread-safe)."""
+        text = json.dumps(message)
+        asyncio.run_coroutine_threadsafe(self._send_all(text), self._loop)
+
+    def send(self, client: int, message: dict[str, Any]) -> None:
+        """Send ``message`` to one page, if it is still connected (thread-safe)."""
+        text = json.dumps(message)
+
+        async def to_client() -> None:
+            ws = self._clients.get(client)
+            if ws is not None:
+                await self._send_all(text, [(client, ws)])
+        asyncio.run_coroutine_threadsafe(to_client(), self._loop)
+
+    @property
+    def clients(self) -> int:
+        return len(self._clients)
