@@ -6,7 +6,7 @@ PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator swarm_bags gail_tr
 MISSION ?= foraging
 ROBOTS  ?= 3
 
-.PHONY: setup sim test test-all bench bench-setup clean
+.PHONY: setup browser sim test test-all bench bench-setup clean
 
 setup: $(STAMP)
 
@@ -18,13 +18,17 @@ $(STAMP): requirements.txt requirements.lock
 	$(PIP) check
 	touch $(STAMP)
 
+# The browser tests drive Debian's chromium (Playwright with executable_path): installed here when missing.
+browser:
+	@command -v chromium >/dev/null || { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; }
+
 sim: $(STAMP)
 	.venv/bin/swarmgail sim --mission $(MISSION) --robots $(ROBOTS)
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest -q -m "not slow"
 
-test-all: $(STAMP)
+test-all: $(STAMP) browser
 	$(PY) -m pytest -q
 
 # VMAS, the simulator baseline, gets its own venv: it pulls the old `gym`, which breaks `imitation`.

@@ -57,6 +57,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-ui", action="store_true", help="do not start the browser tool (swarm_ui node)")
     parser.add_argument("--ui-port", type=int, default=DEFAULT_UI_PORT,
                         help=f"port of the browser tool on 127.0.0.1 (default {DEFAULT_UI_PORT}; a free one if taken)")
+    parser.add_argument("--bag-dir", type=Path, default=BAG_DIR,
+                        help=f"where bags recorded from the page go (default {BAG_DIR})")
 
 
 def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
@@ -118,6 +120,7 @@ def ui_port(wanted: int) -> int:
     """``wanted`` if it is free on 127.0.0.1, else a free port the system picks."""
     for port in (wanted, 0):
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server binds: TIME_WAIT is free
             try:
                 sock.bind(("127.0.0.1", port))
             except OSError:
@@ -132,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         mission, arena_path, arena = check_arguments(args)
         port = None if args.no_ui else ui_port(args.ui_port)
-        ui = None if port is None else {"port": port, "bag_dir": str(BAG_DIR), "arena_dir": str(log_dir / "arenas")}
+        ui = None if port is None else {"port": port, "bag_dir": str(args.bag_dir.resolve()), "arena_dir": str(log_dir / "arenas")}
         params = parameters(args, arena_path, mission, ui)
     except (ValueError, ConfigError) as exc:
         print(f"swarmgail sim: error: {exc}", file=sys.stderr)

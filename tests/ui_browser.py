@@ -1,0 +1,191 @@
+"""Helpers of the browser tests: ``swarmgail sim`` as a real process, a probe on its topics, and a
+headless Debian chromium driven by Playwright on its page.
+
+Everything the tests judge comes from the ROS topics (poses, behaviour state, the messages the
+page sent) or from the page's own text; waits have deadlines and movement is judged by the
+stamps of simulated time.
+"""
+from __future__ import annotations
+
+import json
+import queue
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import String
+
+from ros_system import Probe, wait_until
+from swarm_behaviors.node import STATE_QOS
+from swarm_sim_node import topics
+
+REPO = Path(__file__).resolve().parent.parent
+SHOTS = REPO / "build" / "ui"
+URL = re.compile(r"open (http://127\.0\.0\.1:(\d+)/)")
+STATUS = re.compile(r"sim\s+[\d.]+ s \|")
+
+
+class SimProcess:
+    """``swarmgail sim`` with its page on ``port`` (0: any free port); ``url`` once it printed it."""
+
+    def __init__(self, *, robots: int, log_dir: Path, bag_dir: Path, port: int = 0, rate_factor: float = 3.0,
+                 seed: int = 3, mission: str = "foraging"):
+        cmd = [sys.executable, "-m", "swarmgail.cli", "sim", "--robots", str(robots), "--mission", mission,
+               "--rate-factor", str(rate_factor), "--seed", str(seed), "--ui-port", str(port),
+               "--log-dir", str(log_dir), "--bag-dir", str(bag_dir), "--status-period", "1"]
+        self.log_dir = log_dir
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+        first = self._next(60)
+        match = URL.search(first)
+        assert match, f"the first line names no URL: {first!r}"
+        self.url, self.port = match.group(1), int(match.group(2))
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line)
+            self._queue.put(line)
+
+    def _next(self, timeout: float) -> str:
+        try:
+            return self._queue.get(timeout=timeout)
+        except queue.Empty:
+            raise AssertionError(f"swarmgail sim printed nothing for {timeout} s: {''.join(self.lines)}") from None
+
+    def wait_running(self, timeout: float = 60) -> None:
+        deadline = time.monotonic() + timeout
+        while not STATUS.search(self._next(max(0.1, deadline - time.monotonic()))):
+            assert self.proc.poll() is None, "".join(self.lines)
+
+    def stop(self) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+    def node_log(self, name: str) -> str:
+        path = self.log_dir / f"{name}.log"
+        return path.read_text(errors="replace") if path.exists() else ""
+
+
+class SwarmProbe(Probe):
+    """Records every robot's pose (x, y, stamp s), the behaviour state and the page's messages."""
+
+    def __init__(self, robots: int):
+        super().__init__("ui_test_probe")
+        self.robots = robots
+        for i in range(robots):
+            self.record(topics.robot_topic(topics.POSE, i), PoseStamped, convert=lambda m: (
+                m.pose.position.x, m.pose.position.y, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9))
+        self.record(topics.BEHAVIOR_STATE, String, qos=STATE_QOS, convert=lambda m: json.loads(m.data))
+        for topic in (topics.COMMAND, topics.BEACONS, topics.COMMAND_STATUS):
+            self.record(topic, String, convert=lambda m: json.loads(m.data))
+
+    def pose_topic(self, i: int) -> str:
+        return topics.robot_topic(topics.POSE, i)
+
+    def path(self, i: int) -> np.ndarray:
+        """Robot i's poses so far, (K, 3): x m, y m, stamp s."""
+        return np.array(self.received(self.pose_topic(i))).reshape(-1, 3)
+
+    def positions(self) -> np.ndarray:
+        return np.array([self.received(self.pose_topic(i))[-1][:2] for i in range(self.robots)])
+
+    def sim_time(self) -> float:
+        return min(self.received(self.pose_topic(i))[-1][2] for i in range(self.robots))
+
+    def wait_sim_time(self, seconds: float, what: str, timeout: float = 90) -> None:
+        """Wait until every robot's pose is stamped ``seconds`` of simulated time after now."""
+        t0 = self.sim_time()
+        wait_until(lambda: self.sim_time() >= t0 + seconds, timeout, f"{seconds:g} s of simulated time ({what})")
+
+    def resting(self, robots, *, over: float = 2.0, tolerance: float = 0.01) -> bool:
+        """Whether the given robots moved less than ``tolerance`` m over the last ``over`` s of simulated time."""
+        for i in robots:
+            p = self.path(i)
+            recent = p[p[:, 2] >= p[-1, 2] - over]
+            if p[-1, 2] - p[0, 2] < over or np.abs(recent[:, :2] - recent[-1, :2]).max() > tolerance:
+                return False
+        return True
+
+    def behavior_state(self) -> dict | None:
+        states = self.received(topics.BEHAVIOR_STATE)
+        return states[-1] if states else None
+
+
+def launch_browser(playwright):
+    """Debian's chromium, headless, driven by Playwright."""
+    path = shutil.which("chromium")
+    assert path, "chromium is not installed: run `make browser` (make test does)"
+    return playwright.chromium.launch(executable_path=path, args=["--no-sandbox"], headless=True)
+
+
+def open_page(browser, url: str, errors: list[str]):
+    """A new page on ``url`` that appends console errors and page errors to ``errors``."""
+    page = browser.new_page(viewport={"width": 1366, "height": 820}, accept_downloads=True)
+    page.on("console", lambda msg: errors.append(f"console {msg.type}: {msg.text}") if msg.type == "error" else None)
+    page.on("pageerror", lambda exc: errors.append(f"page error: {exc}"))
+    page.goto(url)
+    page.wait_for_function("window.ui && ui.framesReceived > 3 && ui.scene && ui.scene.x.every(v => v !== null)",
+                           timeout=60_000)
+    return page
+
+
+def screenshot(page, name: str) -> Path:
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    path = SHOTS / f"{name}.png"
+    page.screenshot(path=str(path))
+    return path
+
+
+def client_point(page, x: float, y: float) -> tuple[float, float]:
+    """Where the world point (x, y) m is on the screen."""
+    return tuple(page.evaluate("([x, y]) => ui.worldToClient(x, y)", [x, y]))
+
+
+def drag(page, a: tuple[float, float], b: tuple[float, float], *, shift: bool = False, steps: int = 8) -> None:
+    """Press at world point ``a``, move to ``b`` and release (holding Shift if asked)."""
+    if shift:
+        page.keyboard.down("Shift")
+    page.mouse.move(*client_point(page, *a))
+    page.mouse.down()
+    page.mouse.move(*client_point(page, *b), steps=steps)
+    page.mouse.up()
+    if shift:
+        page.keyboard.up("Shift")
+
+
+def click(page, x: float, y: float) -> None:
+    page.mouse.click(*client_point(page, x, y))
+
+
+def page_positions(page) -> np.ndarray:
+    """The robot positions (N, 2) m the page shows."""
+    return np.array(page.evaluate("[ui.scene.x, ui.scene.y]")).T
+
+
+def last_log(page) -> dict:
+    """The newest entry of the page's action log: its text and its answer."""
+    return page.evaluate("""() => { const li = document.querySelector('#log li');
+        return li ? {what: li.querySelector('.what').textContent, state: li.dataset.state || 'pending',
+                     status: li.querySelector('.status').textContent} : null; }""")
+
+
+def wait_answer(page, timeout: float = 20) -> dict:
+    """The newest action's answer once it has one (accepted/ok or rejected/failed)."""
+    page.wait_for_function("() => { const li = document.querySelector('#log li'); return li && li.dataset.state; }",
+                           timeout=timeout * 1000)
+    return last_log(page)
