@@ -135,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         mission, arena_path, arena = check_arguments(args)
         port = None if args.no_ui else ui_port(args.ui_port)
-        ui = None if port is None else {"port": port, "bag_dir": str(args.bag_dir.resolve()), "arena_dir": str(log_dir / "arenas")}
+        ui = None if port is None else {"port": port, "bag_dir": str(args.bag_dir.resolve()),
+                                        "arena_dir": str(log_dir / "arenas"), "rate_factor": float(args.rate_factor)}
         params = parameters(args, arena_path, mission, ui)
     except (ValueError, ConfigError) as exc:
         print(f"swarmgail sim: error: {exc}", file=sys.stderr)

@@ -18,7 +18,8 @@ scene for rviz2 and Foxglove as ``visualization_msgs/MarkerArray`` on
 
 Parameters: ``robots``, ``arena_file`` ("" = the empty arena), ``host`` (default
 127.0.0.1), ``port`` (0 = any free port; the URL is logged), ``scene_rate`` (Hz),
-``marker_rate`` (Hz, 0 = no markers), ``bag_dir`` (where page recordings go),
+``marker_rate`` (Hz, 0 = no markers), ``rate_factor`` (the simulator's at start, shown
+on the page), ``bag_dir`` (where page recordings go),
 ``arena_dir`` (where applied arenas are written; "" = a temporary directory),
 ``sim_node``, ``behaviors_node``, ``aggregator_node`` (names of the nodes it drives).
 """
@@ -81,7 +82,7 @@ class SwarmUiNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("robots", 3), ("arena_file", ""), ("host", "127.0.0.1"), ("port", 8765), ("scene_rate", 15.0),
-            ("marker_rate", 2.0), ("bag_dir", "bags"), ("arena_dir", ""), ("sim_node", "swarm_sim"),
+            ("marker_rate", 2.0), ("rate_factor", 1.0), ("bag_dir", "bags"), ("arena_dir", ""), ("sim_node", "swarm_sim"),
             ("behaviors_node", "swarm_behaviors"), ("aggregator_node", "feature_aggregator"))}
         n = p["robots"]
         if not 1 <= n <= 1000:
@@ -99,6 +100,8 @@ class SwarmUiNode(Node):
         self.session: Session | None = None
         self.seed: int | None = None
         self.paused = False
+        self.rate_factor = float(p["rate_factor"])
+        """The simulator's rate factor as last set (the ``rate_factor`` parameter says the initial one)."""
         self.recorder: BagRecorder | None = None
         self._recording: dict[str, Any] | None = None
         self._statuses: list[dict[str, Any]] = []
@@ -201,7 +204,8 @@ class SwarmUiNode(Node):
     def _arena_message(self) -> dict[str, Any]:
         session = self.session
         return {"type": "arena", "arena": self.arena.to_dict(), "arena_file": self._arena_file,
-                "mission": session.mission if session else self.arena.mission, "seed": self.seed}
+                "mission": session.mission if session else self.arena.mission, "seed": self.seed,
+                "rate_factor": self.rate_factor}
 
     def _queue_action(self, client: int, message: dict[str, Any]) -> None:
         self._actions.put((client, message))
@@ -259,11 +263,14 @@ class SwarmUiNode(Node):
     async def _do_resume(self, message: dict[str, Any]) -> str:
         text = await self._trigger("sim", "resume")
         self.paused = False
+        self.rate_factor = float(p["rate_factor"])
+        """The simulator's rate factor as last set (the ``rate_factor`` parameter says the initial one)."""
         return text
 
     async def _do_rate(self, message: dict[str, Any]) -> str:
         value = actions.rate_factor(message.get("rate_factor"))
         await self._set_parameters("sim", {"rate_factor": value})
+        self.rate_factor = value
         return f"rate factor {value:g}" + (" (as fast as possible)" if value == 0 else "")
 
     async def _do_reset(self, message: dict[str, Any]) -> str:

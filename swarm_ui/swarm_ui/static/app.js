@@ -112,6 +112,7 @@ function onHello(msg) {
 
 function onArena(msg) {
   ui.arena = msg.arena; ui.mission = msg.mission; ui.seed = msg.seed;
+  if (document.activeElement !== $("rate-factor")) $("rate-factor").value = msg.rate_factor;
   if (!ui.build) loadBuild(JSON.parse(JSON.stringify(msg.arena)));
   drawFloor();
 }
@@ -537,13 +538,6 @@ function setTool(tool) {
   ui.tool = tool;
   document.querySelectorAll("[data-tool]").forEach((b) => b.classList.toggle("active", b.dataset.tool === tool));
   setHint(tool === "select" ? "" : `${tool}: drag on the arena`);
-}
-
-function showArenaError(msg) {
-  const box = $("arena-error");
-  box.hidden = !msg;
-  box.textContent = msg || "";
-  if (msg && msg.field) box.dataset.field = msg.field;
 }
 
 function arenaError(text, field) {
