@@ -16,6 +16,7 @@
   <exec_depend>swarm_sim_node</exec_depend>
   <exec_depend>swarm_behaviors</exec_depend>
   <exec_depend>feature_aggregator</exec_depend>
+  <exec_depend>swarm_bags</exec_depend>
   <exec_depend>python3-aiohttp</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>

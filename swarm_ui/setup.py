@@ -15,7 +15,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/static", glob("swarm_ui/static/*")),
     ],
-    install_requires=["numpy", "aiohttp", "swarm_sim_node", "swarm_behaviors", "feature_aggregator"],
+    install_requires=["numpy", "aiohttp", "swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags"],
     zip_safe=False,
     maintainer="SwarmGAIL developers",
     maintainer_email="swarmgail@example.org",

@@ -14,7 +14,7 @@ import pytest
 
 from ros_system import wait_until
 from swarm_sim_node.arena import parse_arena
-from swarmgail.bags.reader import read_bag
+from swarm_bags.reader import read_bag
 from ui_browser import (SwarmProbe, SimProcess, click, drag, launch_browser, open_page, page_positions,
                         screenshot, wait_answer)
 

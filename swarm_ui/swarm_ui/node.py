@@ -54,10 +54,10 @@ from swarm_sim_node.arena import Arena, load_arena
 from swarm_sim_node.qos import subscription_events
 from swarm_sim_node.ros_messages import quaternion_to_yaw, stamp_to_ns
 from swarm_sim_node.spin import run_node
-from swarmgail.bags.errors import BagError
-from swarmgail.bags.recorder_node import SESSION_QOS, BagRecorder
-from swarmgail.bags.session import Session
-from swarmgail.bags.topics import SESSION
+from swarm_bags.errors import BagError
+from swarm_bags.recorder_node import SESSION_QOS, BagRecorder
+from swarm_bags.session import Session
+from swarm_bags.topics import SESSION
 
 from swarm_ui import actions
 from swarm_ui.actions import ActionError

@@ -1,14 +1,10 @@
 """The MarkerArray of the scene: arena, beacons and robots in the world frame."""
-from pathlib import Path
-
 from visualization_msgs.msg import Marker
 
 from swarm_sim_node.arena import load_arena
+from swarm_sim_node.workspace import ARENA_DIR
 from swarm_ui.markers import scene_markers
 from swarm_ui.scene import SceneState
-
-
-ARENA_DIR = Path(__file__).resolve().parents[2] / "ros2_ws" / "config" / "arenas"
 
 
 def test_markers_hold_the_arena_beacons_and_every_seen_robot():
