@@ -174,7 +174,7 @@ def click(page, x: float, y: float) -> None:
 
 def page_positions(page) -> np.ndarray:
     """The robot positions (N, 2) m the page shows."""
-    return np.array(page.evaluate("[ui.scene.x, ui.scene.y]")).T
+    return np.array(page.evaluate("[ui.scene.x, ui.scene.y]")).T  # the page keeps metres
 
 
 def last_log(page) -> dict:

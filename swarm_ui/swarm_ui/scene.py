@@ -2,8 +2,9 @@
 
 Pure numpy, no rclpy: the UI node writes each message into a :class:`SceneState` and
 the web server asks it for a :meth:`SceneState.frame` at the page rate. All robots
-travel in one batch per frame (arrays over robots, rounded to millimetres), so a
-frame costs the same few list conversions for 3 or 100 robots.
+travel in one batch per frame (arrays over robots as integer millimetres and
+milliradians: JSON encodes integers several times faster than floats), and the trails
+only when a point was added, so a frame costs a few list conversions for 3 or 100 robots.
 
 Units: metres, radians, seconds of simulated time (``/clock``) unless noted; arrays
 are shaped (robots, ...).
@@ -25,8 +26,8 @@ TRAIL_PERIOD = 0.25
 """Simulated seconds between two trail points."""
 RTF_WINDOW = 3.0
 """Wall seconds over which the real-time factor is measured."""
-DECIMALS = 3
-"""Positions are sent rounded to millimetres, headings to milliradians."""
+MILLI = 1000.0
+"""Positions are sent as integer millimetres, headings as integer milliradians."""
 
 
 class SceneState:
@@ -69,6 +70,7 @@ class SceneState:
         """Ring index of the next trail point."""
         self._trail_period_ns = int(round(trail_period * 1e9))
         self._trail_due_ns: int | None = None
+        self._trail_changed = True
         self._rtf_window = rtf_window
         self._rtf_samples: deque[tuple[float, int]] = deque()
 
@@ -133,6 +135,7 @@ class SceneState:
         """A reset: clear the trails (the robots jump) and the return."""
         self._trail[...] = np.nan
         self._trail_due_ns = None
+        self._trail_changed = True
         self.reward = None
         self.episode_return = 0.0
         self.rewards = 0
@@ -147,6 +150,7 @@ class SceneState:
             self._trail[self._trail_next] = self.pos
             self._trail_next = (self._trail_next + 1) % len(self._trail)
             self._trail_due_ns = self.sim_ns + self._trail_period_ns
+            self._trail_changed = True
 
     def trails(self) -> np.ndarray:
         """(N, T, 2) trail points, oldest first (NaN where not yet filled)."""
@@ -156,28 +160,35 @@ class SceneState:
     def frame(self, wall: float) -> dict[str, Any]:
         """The compact scene for pages: plain lists, one per quantity, over all robots.
 
-        ``{"t": sim s | None, "rtf": float | None, "x", "y", "th": [N] (null before a
-        pose), "b": [N] behaviour codes, "tx", "ty": [N] targets (null), "trail": [N]
-        flat [x0, y0, x1, y1, ...] oldest first, "features": [23], "reward",
-        "return", "rewards", "beacons": [...]}``.
+        ``{"t": sim s | None, "rtf": float | None, "x", "y": [N] mm, "th": [N] mrad
+        (null before a robot's first pose), "b": [N] behaviour codes (-1 unknown),
+        "tx", "ty": [N] targets mm (null), "trail": [N] flat [x0, y0, x1, y1, ...] mm,
+        oldest first (present only when a point was added since the previous frame),
+        "features": [23], "reward", "return", "rewards", "beacons": [...]}``.
         """
         self._advance_trail()
-        trail = np.round(self.trails(), DECIMALS).reshape(self.n_robots, -1)
         rtf = self.real_time_factor(wall)
-        return {
+        frame = {
             "t": None if self.sim_ns is None else self.sim_ns / 1e9,
             "rtf": None if rtf is None else round(rtf, 3),
-            "x": _list(self.pos[:, 0]), "y": _list(self.pos[:, 1]), "th": _list(self.theta),
+            "x": _milli(self.pos[:, 0]), "y": _milli(self.pos[:, 1]), "th": _milli(self.theta),
             "b": self.behavior.tolist(),
-            "tx": _list(self.target[:, 0]), "ty": _list(self.target[:, 1]),
-            "trail": [[v for v in row if v == v] for row in trail.tolist()],
-            "features": _list(self.features, 4),
+            "tx": _milli(self.target[:, 0]), "ty": _milli(self.target[:, 1]),
+            "features": [None if v != v else v for v in np.round(self.features, 4).tolist()],
             "reward": self.reward, "return": round(self.episode_return, 4), "rewards": self.rewards,
             "beacons": self.beacons,
         }
+        if self._trail_changed:
+            self._trail_changed = False
+            trail = self.trails().reshape(self.n_robots, -1)
+            seen = ~np.isnan(trail)
+            mm = np.where(seen, np.round(np.nan_to_num(trail) * MILLI), 0).astype(np.int64).tolist()
+            frame["trail"] = [[v for v, ok in zip(row, keep) if ok] for row, keep in zip(mm, seen.tolist())]
+        return frame
 
 
-def _list(values: np.ndarray, decimals: int = DECIMALS) -> list:
-    """Rounded values as a list, NaN as None (JSON null)."""
-    out = np.round(values, decimals).tolist()
-    return [None if v != v else v for v in out]
+def _milli(values: np.ndarray) -> list:
+    """Values times 1000 as a list of integers, NaN as None (JSON null)."""
+    seen = ~np.isnan(values)
+    out = np.where(seen, np.round(np.nan_to_num(values) * MILLI), 0).astype(np.int64).tolist()
+    return [v if ok else None for v, ok in zip(out, seen.tolist())]

@@ -16,8 +16,8 @@ def test_a_frame_holds_every_robot_in_flat_lists_with_nulls_before_the_first_pos
     scene = SceneState(n_robots=3)
     scene.set_pose(1, 100, 0.5, -0.25, math.pi / 2)
     frame = scene.frame(0.0)
-    assert frame["x"] == [None, 0.5, None] and frame["y"] == [None, -0.25, None]
-    assert frame["th"][1] == pytest.approx(1.571)
+    assert frame["x"] == [None, 500, None] and frame["y"] == [None, -250, None]  # mm
+    assert frame["th"][1] == 1571  # mrad
     assert frame["t"] is None and frame["rtf"] is None
     assert frame["b"] == [-1, -1, -1]
     assert len(frame["features"]) == 23 and all(v is None for v in frame["features"])
@@ -47,7 +47,8 @@ def test_trails_take_one_point_per_period_of_simulated_time_and_clear_on_a_new_e
     scene.new_episode()
     assert np.isnan(scene.trails()).all()
     frame = scene.frame(2.0)
-    assert frame["trail"][0] == [1.9, 0.0]  # one fresh point after the reset
+    assert frame["trail"][0] == [1900, 0]  # one fresh point (mm) after the reset
+    assert "trail" not in scene.frame(2.0)  # sent again only when a point is added
 
 
 def test_the_real_time_factor_is_simulated_over_wall_seconds_and_zero_when_the_clock_stalls():
@@ -63,7 +64,7 @@ def test_behaviour_state_sets_codes_targets_and_beacons_and_a_bad_one_is_refused
     beacon = {"id": "b0", "center": [0.0, 0.0], "radius": 0.3, "behavior": "stop"}
     scene.set_behavior_state(state_message(["stop", "come", "deploy"], [None, [1.0, -1.0], None], [beacon]))
     frame = scene.frame(0.0)
-    assert frame["b"] == [0, 2, 4] and frame["tx"] == [None, 1.0, None] and frame["ty"] == [None, -1.0, None]
+    assert frame["b"] == [0, 2, 4] and frame["tx"] == [None, 1000, None] and frame["ty"] == [None, -1000, None]
     assert frame["beacons"] == [beacon]
     with pytest.raises(ValueError, match="behaviors: must list 3"):
         scene.set_behavior_state(state_message(["stop"], [None]))
@@ -96,4 +97,6 @@ def test_a_frame_for_100_robots_stays_compact():
         for i, (x, y) in enumerate(rng.uniform(-2, 2, (100, 2))):
             scene.set_pose(i, k * 100_000_000, x, y, 0.3)
         frame = scene.frame(k * 0.1)
-    assert len(json.dumps(frame)) < 60_000
+        if "trail" in frame:
+            assert len(json.dumps(frame)) < 40_000
+    assert len(json.dumps(scene.frame(4.0))) < 8_000  # no trail: none was added since the previous frame

@@ -16,7 +16,7 @@ const ui = {
   stage: "demo", mode: "select", pending: null, req: 0, replies: {},
   beaconQueue: [], commandEntries: {}, counter: 0,
   build: null, buildSelected: null, tool: "select",
-  framesReceived: 0,
+  framesReceived: 0, framesDrawn: 0, drawPending: false,
 };
 window.ui = ui;
 
@@ -215,15 +215,29 @@ function buildRobots() {
     el("line", { x1: 0, y1: 0, x2: RADIUS, y2: 0 }, g);
     const label = el("text", { class: "label", visibility: "hidden" }, $("layer-labels"));
     label.textContent = i;
-    ui.robotNodes.push({ g, body, label, trail });
+    ui.robotNodes.push({ g, body, label, trail, shown: false, code: null });
   }
 }
 
 function colorOf(code) { return ui.colors[ui.behaviors[code]] || ui.colors.unknown || "#777"; }
 
+const fromMilli = (a) => a.map((v) => (v === null ? null : v / 1000));
+
 function onScene(s) {
+  // scenes come in mm and mrad; trails only when they changed. Keep the newest scene in metres
+  // and radians; it is drawn on the next animation frame.
+  for (const k of ["x", "y", "th", "tx", "ty"]) s[k] = fromMilli(s[k]);
+  if (s.trail) ui.trails = s.trail.map(fromMilli);
+  s.trail = ui.trails || s.x.map(() => []);
   ui.scene = s;
   ui.framesReceived++;
+  if (!ui.drawPending) { ui.drawPending = true; requestAnimationFrame(drawScene); }
+}
+
+function drawScene() {
+  ui.drawPending = false;
+  const s = ui.scene;
+  ui.framesDrawn = (ui.framesDrawn || 0) + 1;
   $("sim-time").textContent = s.t === null ? "sim –" : `sim ${s.t.toFixed(1)} s`;
   $("rtf").textContent = `RTF ${s.rtf === null ? "–" : s.rtf.toFixed(2)}`;
   $("paused-flag").hidden = !s.paused;
@@ -238,17 +252,18 @@ function onScene(s) {
     const n = ui.robotNodes[i];
     if (s.x[i] === null) continue;
     const x = s.x[i], y = s.y[i];
-    n.g.setAttribute("visibility", "visible");
-    n.label.setAttribute("visibility", "visible");
+    if (!n.shown) { n.g.setAttribute("visibility", "visible"); n.label.setAttribute("visibility", "visible"); n.shown = true; }
     n.g.setAttribute("transform", `translate(${x} ${-y}) rotate(${(-s.th[i] * 180) / Math.PI})`);
-    n.body.setAttribute("fill", colorOf(s.b[i]));
-    n.g.classList.toggle("selected", ui.selected.has(i));
+    if (n.code !== s.b[i]) {
+      n.code = s.b[i];
+      n.body.setAttribute("fill", colorOf(n.code));
+      n.trail.setAttribute("stroke", colorOf(n.code));
+    }
     n.label.setAttribute("x", x); n.label.setAttribute("y", -y);
     const t = s.trail[i];
     let pts = "";
     for (let k = 0; k + 1 < t.length; k += 2) pts += `${t[k]},${-t[k + 1]} `;
     n.trail.setAttribute("points", `${pts}${x},${-y}`);
-    n.trail.setAttribute("stroke", colorOf(s.b[i]));
     if (s.tx[i] !== null && (s.b[i] === 2 || s.b[i] === 3)) targets.set(`${s.tx[i]},${s.ty[i]}`, s.b[i]);
   }
   drawTargets(targets);
@@ -257,6 +272,9 @@ function onScene(s) {
 }
 
 function drawTargets(targets) {
+  const key = [...targets].join(";");
+  if (key === ui.targetsDrawn) return;
+  ui.targetsDrawn = key;
   const layer = $("layer-targets");
   layer.replaceChildren();
   const d = 0.07;
