@@ -121,7 +121,9 @@ class SwarmUiNode(Node):
         self._command_pub = self.create_publisher(String, topics.COMMAND, 10)
         self._beacons_pub = self.create_publisher(String, topics.BEACONS, 10)
         self._marker_pub = self.create_publisher(MarkerArray, MARKER_TOPIC, 10)
-        self.create_timer(0.02, self._drain_actions)
+        self._wake = self.create_guard_condition(self._drain_actions)
+        """Triggered by the web thread for each queued action: no polling while nothing happens."""
+        self.create_timer(0.5, self._check_recorder)
         if p["marker_rate"] > 0:
             self.create_timer(1.0 / p["marker_rate"], self._publish_markers)
 
@@ -209,6 +211,7 @@ class SwarmUiNode(Node):
 
     def _queue_action(self, client: int, message: dict[str, Any]) -> None:
         self._actions.put((client, message))
+        self._wake.trigger()
 
     # ------------------------------------------------------------ actions (ROS thread)
 
@@ -219,7 +222,6 @@ class SwarmUiNode(Node):
             except queue.Empty:
                 break
             self.executor.create_task(self._act, client, message)
-        self._check_recorder()
 
     def _reply(self, client: int, message: dict[str, Any], ok: bool, text: str, **extra: Any) -> None:
         self.server.send(client, {"type": "reply", "req": message.get("req"), "action": message.get("type"),
