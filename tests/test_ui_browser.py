@@ -253,6 +253,31 @@ def test_a_malformed_arena_shows_the_field_and_changes_nothing(ui):
     page.keyboard.press("1")
 
 
+def test_pause_resume_rate_and_reset_with_a_seed_from_the_page(ui):
+    page, probe = ui["page"], ui["probe"]
+    page.keyboard.press("p")
+    answer = wait_answer(page)
+    assert answer["state"] == "ok" and answer["status"].startswith("paused at t="), answer
+    paused_at = float(answer["status"].split("t=")[1].split()[0])
+    page.wait_for_selector("#paused-flag:not([hidden])", timeout=10_000)
+    wait_until(lambda: probe.sim_time() <= paused_at, 10, "the poses to stop at the pause")
+    page.keyboard.press("p")
+    assert wait_answer(page)["status"].startswith("running from t=")
+    probe.wait_sim_time(0.5, "the clock to run again")
+    page.fill("#rate-factor", "2")
+    page.click("#rate-set")
+    answer = wait_answer(page)
+    assert answer["state"] == "ok" and answer["status"] == "rate factor 2", answer
+    before = probe.positions()
+    page.fill("#seed", "11")
+    page.click("#reset")
+    answer = wait_answer(page, timeout=30)
+    assert answer["state"] == "ok" and "respawned with seed 11" in answer["status"], answer
+    probe.wait_sim_time(0.5, "poses after the reset")
+    assert np.linalg.norm(probe.positions() - before, axis=1).max() > 0.05  # respawned
+    wait_until(lambda: page.evaluate("ui.seed") == 11, 10, "the page to show the seed")
+
+
 def test_the_page_reconnects_after_a_simulator_restart(ui):
     page, system = ui["page"], ui
     old = system["sim"]

@@ -265,8 +265,6 @@ class SwarmUiNode(Node):
     async def _do_resume(self, message: dict[str, Any]) -> str:
         text = await self._trigger("sim", "resume")
         self.paused = False
-        self.rate_factor = float(p["rate_factor"])
-        """The simulator's rate factor as last set (the ``rate_factor`` parameter says the initial one)."""
         return text
 
     async def _do_rate(self, message: dict[str, Any]) -> str:
