@@ -182,3 +182,25 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
     wait_until(lambda: (np.linalg.norm(positions(probe)[[0, 2]] - target, axis=1)
                         < np.linalg.norm(start[[0, 2]] - target, axis=1) - 0.3).all(), 30,
                "robots 0 and 2 to approach the target")
+
+
+def test_behavior_state_is_latched_and_a_bad_arena_file_refuses_the_reset(swarm, tmp_path):
+    """A late subscriber gets the latest state at once; an arena_file that does not load leaves the old arena."""
+    from swarm_behaviors.node import STATE_QOS
+
+    probe = swarm
+    probe.record("/swarm/behavior_state", String, qos=STATE_QOS, convert=lambda m: json.loads(m.data))
+    wait_until(lambda: probe.received("/swarm/behavior_state"), 20, "the latched behaviour state")
+    state = probe.received("/swarm/behavior_state")[-1]
+    assert len(state["behaviors"]) == ROBOTS and len(state["targets"]) == ROBOTS and "beacons" in state
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"version": 1, "mission": "foraging", "walls": [{"start": [0, 0], "end": [0, 0]}]}')
+    assert all(r.successful for r in probe.set_parameters("swarm_behaviors", {"arena_file": str(bad)}))
+    try:
+        response = probe.call("/swarm_behaviors/reset", Trigger)
+        assert not response.success and "walls[0]: has zero length" in response.message, response.message
+    finally:
+        probe.set_parameters("swarm_behaviors", {"arena_file": arena_path("foraging")})
+    assert probe.call("/swarm_behaviors/reset", Trigger).success
+    done = swarmgail("teleop", "stop", "--robots", "all")
+    assert done.returncode == 0 and done.stdout.startswith("accepted"), done.stdout + done.stderr

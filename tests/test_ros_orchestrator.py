@@ -46,7 +46,7 @@ def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
 
 @pytest.mark.ros
 def test_a_node_that_dies_makes_sim_exit_non_zero_naming_it(tmp_path):
-    proc = subprocess.Popen(sim_command("--log-dir", str(tmp_path)), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    proc = subprocess.Popen(sim_command("--log-dir", str(tmp_path), "--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout], daemon=True).start()
@@ -74,21 +74,21 @@ def test_a_node_that_dies_makes_sim_exit_non_zero_naming_it(tmp_path):
 @pytest.mark.ros
 def test_a_second_sim_in_the_same_domain_gives_way_and_the_first_keeps_running():
     """The newcomer stops its nodes and exits 1 naming the other run; the first is untouched."""
-    first = subprocess.Popen(sim_command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(sim_command("--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in first.stdout], daemon=True).start()
     deadline = time.monotonic() + 60
     try:
         while not STATUS.search(lines.get(timeout=max(deadline - time.monotonic(), 0.1))):
             pass
-        second = subprocess.run(sim_command("--duration", "20"), capture_output=True, text=True, timeout=90)
+        second = subprocess.run(sim_command("--duration", "20", "--no-ui"), capture_output=True, text=True, timeout=90)
         assert second.returncode == 1, (second.stdout, first.poll() is not None and first.stderr.read())
         # told apart by the first run's session, or by its clock being ahead of any this run could have
         assert re.search(r"error: (another swarmgail sim \(pid \d+ on .+\)|/clock went back from [\d.]+ s to [\d.]+ s: "
                          r"another simulator) is already running in ROS_DOMAIN_ID=", second.stderr), second.stderr
         assert "did not stop cleanly" not in second.stderr, second.stderr
         started = dict(STARTED.findall(second.stdout))
-        assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator", "swarm_ui"}
+        assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator"}  # --no-ui
         assert all(gone(int(pid)) for pid in started.values())
         assert first.poll() is None
         first.send_signal(signal.SIGINT)

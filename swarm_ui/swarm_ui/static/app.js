@@ -580,6 +580,7 @@ function exportArena() {
 
 async function importArena(file) {
   clearArenaError();
+  $("arena-result").textContent = "";
   const text = await file.text();
   let data;
   try { data = JSON.parse(text); } catch (e) { arenaError(`file: not valid JSON (${e.message})`, "file"); return; }
