@@ -74,6 +74,12 @@ def test_live_view_shows_the_arena_robots_features_and_clock(ui):
     assert page.inner_text("#rec-flag") == "not recording"
     page.wait_for_function("ui.scene.rewards > 0", timeout=30_000)
     assert "return" in page.inner_text("#reward")
+    # the same scene for rviz2 / Foxglove: every robot and both patches, in the world frame
+    wait_until(lambda: probe.received("/swarm/markers"), 20, "a MarkerArray")
+    markers = probe.received("/swarm/markers")[-1]
+    assert sorted(i for ns, i, _ in markers if ns == "robots") == list(range(ROBOTS))
+    assert sum(ns == "patches" for ns, _, _ in markers) == 2
+    assert {frame for ns, _, frame in markers if ns} == {"world"}
     page.keyboard.press("?")
     assert page.locator("#help").is_visible()
     screenshot(page, "live_view_help")

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 from ros_system import Probe, wait_until
 from swarm_behaviors.node import STATE_QOS
@@ -30,6 +31,7 @@ REPO = Path(__file__).resolve().parent.parent
 SHOTS = REPO / "build" / "ui"
 URL = re.compile(r"open (http://127\.0\.0\.1:(\d+)/)")
 STATUS = re.compile(r"sim\s+[\d.]+ s \|")
+MARKERS = "/swarm/markers"
 
 
 class SimProcess:
@@ -93,6 +95,7 @@ class SwarmProbe(Probe):
         self.record(topics.BEHAVIOR_STATE, String, qos=STATE_QOS, convert=lambda m: json.loads(m.data))
         for topic in (topics.COMMAND, topics.BEACONS, topics.COMMAND_STATUS):
             self.record(topic, String, convert=lambda m: json.loads(m.data))
+        self.record(MARKERS, MarkerArray, convert=lambda m: [(k.ns, k.id, k.header.frame_id) for k in m.markers])
 
     def pose_topic(self, i: int) -> str:
         return topics.robot_topic(topics.POSE, i)
