@@ -41,6 +41,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float32, Float32MultiArray, String
 from std_srvs.srv import Trigger
@@ -52,7 +53,7 @@ from swarm_behaviors.node import STATE_QOS
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena
 from swarm_sim_node.qos import subscription_events
-from swarm_sim_node.ros_messages import quaternion_to_yaw, stamp_to_ns
+from swarm_sim_node.ros_messages import pose_stamped_from_cdr, quaternion_to_yaw, stamp_to_ns
 from swarm_sim_node.spin import run_node
 from swarm_bags.errors import BagError
 from swarm_bags.recorder_node import SESSION_QOS, BagRecorder
@@ -108,9 +109,10 @@ class SwarmUiNode(Node):
         self._actions: queue.Queue[tuple[int, dict[str, Any]]] = queue.Queue()
 
         qos = QoSProfile(depth=topics.INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        for i in range(n):
+        for i in range(n):  # raw bytes: decoding a PoseStamped in Python costs more than the rest of a frame
             self.create_subscription(PoseStamped, topics.robot_topic(topics.POSE, i),
-                                     lambda m, i=i: self._on_pose(i, m), qos, event_callbacks=subscription_events(i))
+                                     lambda data, i=i: self._on_pose(i, data), qos, raw=True,
+                                     event_callbacks=subscription_events(i))
         self.create_subscription(Clock, topics.CLOCK, self._on_clock,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_subscription(Float32MultiArray, topics.FEATURES, self._on_features, 10)
@@ -133,11 +135,15 @@ class SwarmUiNode(Node):
 
     # ------------------------------------------------------------ topics -> scene
 
-    def _on_pose(self, i: int, msg: PoseStamped) -> None:
-        q = msg.pose.orientation
+    def _on_pose(self, i: int, data: bytes) -> None:
+        pose = pose_stamped_from_cdr(data)
+        if pose is None:
+            msg = deserialize_message(data, PoseStamped)
+            p, q = msg.pose.position, msg.pose.orientation
+            pose = (stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+        stamp, x, y, _, qx, qy, qz, qw = pose
         with self._lock:
-            self.scene.set_pose(i, stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec),
-                                msg.pose.position.x, msg.pose.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w))
+            self.scene.set_pose(i, stamp, x, y, quaternion_to_yaw(qx, qy, qz, qw))
 
     def _on_clock(self, msg: Clock) -> None:
         with self._lock:

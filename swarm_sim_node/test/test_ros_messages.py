@@ -1,0 +1,24 @@
+"""Reading serialised PoseStamped bytes directly, against rclpy's own serialiser."""
+import pytest
+from geometry_msgs.msg import PoseStamped
+from rclpy.serialization import serialize_message
+
+from swarm_sim_node.ros_messages import pose_stamped_from_cdr
+
+
+@pytest.mark.parametrize("frame_id", ["", "w", "world", "odom12", "robot_17/base_link"])
+def test_pose_stamped_bytes_decode_to_the_message_fields(frame_id):
+    msg = PoseStamped()
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1234, 567_890_123
+    p, q = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = 1.25, -0.5, 0.01
+    q.x, q.y, q.z, q.w = 0.0, 0.1, 0.3, 0.95
+    out = pose_stamped_from_cdr(serialize_message(msg))
+    assert out == (1234_567_890_123, 1.25, -0.5, 0.01, 0.0, 0.1, 0.3, 0.95)
+
+
+def test_other_encodings_and_short_buffers_give_none():
+    data = serialize_message(PoseStamped())
+    assert pose_stamped_from_cdr(data[:20]) is None
+    assert pose_stamped_from_cdr(b"\x00\x00" + data[2:]) is None  # big-endian CDR
