@@ -153,6 +153,20 @@ def test_a_beacon_placed_on_the_page_switches_a_robot(ui):
     wait_until(lambda: probe.received("/swarm/beacons")[-1] == {"beacons": []}, 20, "the empty beacon set")
 
 
+def test_a_rejected_command_shows_the_reason_beside_it(ui):
+    page = ui["page"]
+    page.fill("#max-speed", "0.5")
+    page.keyboard.press("Escape")
+    page.keyboard.press("a")
+    page.keyboard.press("r")
+    answer = wait_answer(page)
+    assert answer["what"] == "random all" and answer["state"] == "rejected", answer
+    assert answer["status"] == "rejected: max_speed: must be in (0, 0.31] m/s, got 0.5", answer
+    screenshot(page, "demo_rejected")
+    page.fill("#max-speed", "")
+    page.keyboard.press("Escape")
+
+
 def test_record_a_bag_from_the_page_holds_the_page_commands(ui):
     page, probe, root = ui["page"], ui["probe"], ui["root"]
     page.fill("#bag-name", "page_demo")
