@@ -92,9 +92,8 @@ class UiServer:
         app.router.add_static("/static/", self._static)
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
         await self._runner.setup()
-        site = web.TCPSite(self._runner, host, port)
-        await site.start()
-        self.port = site._server.sockets[0].getsockname()[1]
+        await web.TCPSite(self._runner, host, port).start()
+        self.port = self._runner.addresses[0][1]
 
     async def _shutdown(self) -> None:
         for ws in list(self._clients.values()):
