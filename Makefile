@@ -46,7 +46,7 @@ $(BENCH_STAMP): benchmarks/vmas-requirements.txt Makefile
 	$(BENCH_PY) -m pip check
 	touch $(BENCH_STAMP)
 
-bench: $(STAMP) $(BENCH_STAMP)
+bench: $(STAMP) $(BENCH_STAMP) browser
 	BENCH_VENV_PYTHON=$(CURDIR)/$(BENCH_PY) $(PY) benchmarks/run.py
 
 clean:
