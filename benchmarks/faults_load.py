@@ -79,7 +79,8 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     gives a before/after comparison in one run); ``domain`` the ROS domain (default: a
     private one).
 
-    Returns ``{"robots", "seconds", "expected", "missing", "duplicates", "max_lag", "mean_lag" (s),
+    Returns ``{"robots", "seconds", "clock" (the bag's), "sim_seconds" (recorded), "expected", "missing",
+    "duplicates", "max_lag", "mean_lag" (s),
     "stale_robots" (robots the behaviours node stopped for want of a pose), "cpu" ({process: CPU seconds per
     recorded simulated second, the cores real time needs; the recorder's includes closing the bag}),
     "load_average" (1-minute, at the end)}``.
@@ -128,7 +129,8 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     cpu = {pids[p]: round(c / sim_seconds, 3) for p, c in used.items()}
     log = logs / "swarm_behaviors.log"
     stale = {int(m.group(1)) for m in STALE_WARNING.finditer(log.read_text(errors="replace"))} if log.exists() else set()
-    return {"robots": robots, "seconds": seconds, "expected": report.expected, "missing": report.missing,
+    return {"robots": robots, "seconds": seconds, "clock": bag.session.clock, "sim_seconds": round(sim_seconds, 2),
+            "expected": report.expected, "missing": report.missing,
             "duplicates": report.duplicates, "max_lag": report.max_lag, "mean_lag": report.mean_lag,
             "stale_robots": len(stale), "cpu": cpu, "load_average": os.getloadavg()[0]}
 
@@ -137,6 +139,9 @@ def run(*, quick: bool = False) -> list[dict]:
     seconds = 10.0 if quick else 30.0
     base = recording_under_load(robots=10, seconds=seconds)
     full = recording_under_load(robots=100, seconds=seconds)
+    for r in (base, full):
+        if r["clock"] != "sim":
+            raise RuntimeError(f"the {r['robots']}-robot recording fell back to the wall clock (no /clock in time)")
     params = {"robots": 100, "seconds": seconds, "arena": "crowd", "rate_factor": 1.0,
               "cpu_cores": full["cpu"], "load_average": round(full["load_average"], 2),
               "baseline_load_average": round(base["load_average"], 2)}

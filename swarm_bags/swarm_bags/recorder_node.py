@@ -44,12 +44,13 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
 from swarm_sim_node.qos import subscription_events
+from swarm_sim_node.ros_messages import header_stamp_from_cdr
 
 from . import topics as T
 from .errors import BagError
 from .metadata import INFINITE, SESSION_KEY, qos_profile
 from .session import Session
-from .stamps import HEADER_TYPES, header_stamp_ns
+from .stamps import HEADER_TYPES
 from .writer import CHUNK_SIZE, FLUSH_PERIOD, BagWriter
 
 DEPTH = 1000
@@ -269,7 +270,7 @@ class BagRecorder(Node):
                 self._first_sim = told
             self._sim_now = told if self._sim_now is None else max(self._sim_now, told)
         elif topic in self._stamped:
-            told = header_stamp_ns(data)
+            told = header_stamp_from_cdr(data)
         if told is not None and (not self._marks_received or received >= self._marks_received[-1]):
             self._release_pending(before=received)
             self._marks_received.append(received)
@@ -372,8 +373,8 @@ class BagRecorder(Node):
 
     def _start(self, clock: str) -> None:
         sim = clock == "sim"
-        stamped = [(t, d, max(self._clock_at(r), header_stamp_ns(d) if t in self._stamped else 0) if sim else r,
-                    r if sim else src) for t, d, r, src in self._buffer]
+        stamped = [(t, d, max(self._clock_at(r), (header_stamp_from_cdr(d) or 0) if t in self._stamped else 0)
+                    if sim else r, r if sim else src) for t, d, r, src in self._buffer]
         self._buffer = []
         now = self._sim_now if sim else time.time_ns()
         start = min([now, *(s for _, _, s, _ in stamped)])

@@ -47,9 +47,19 @@ def seconds_to_ns(seconds: float) -> int:
 
 
 _HEADER = struct.Struct("<iII")
+_STAMP = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
 CDR_LE = b"\x00\x01"
 """Encapsulation of plain little-endian CDR (XCDR1), what FastDDS sends on these machines."""
+
+
+def header_stamp_from_cdr(data: bytes) -> int | None:
+    """Header stamp (ns) of a serialised message that starts with a std_msgs/Header, or None
+    for any other encoding or a short buffer (then deserialise)."""
+    if len(data) < 12 or data[:2] != CDR_LE:
+        return None
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return sec * NS_PER_S + nanosec
 
 
 def pose_stamped_from_cdr(data: bytes) -> tuple[int, float, float, float, float, float, float, float] | None:
