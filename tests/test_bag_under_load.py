@@ -5,8 +5,9 @@ messages and were logged up to 1 s late. The faults are injected deterministical
 
 * over real DDS, the recorder process is frozen (SIGSTOP) for 2.5 s in the middle of a
   recording of the simulator node; the simulator's publishers must keep enough history
-  for the reliable protocol to hand over everything published meanwhile (it used to
-  keep 1 s), so the bag must hold every stamped odometry and pose message of the window;
+  for the reliable protocol to hand over everything published meanwhile (they used to
+  keep 1 s: 405 of 3,040 messages were lost), so the bag must hold every stamped
+  odometry and pose message of the window;
 * in-process, a recorder node is handed messages late and out of order (as a process
   that fell behind takes them): their log times must still be the simulated time at
   their reception, which here equals their header stamps.

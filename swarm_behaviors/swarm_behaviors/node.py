@@ -11,7 +11,9 @@ drives real robots as it drives the simulator. Every ``1 / rate`` seconds it run
 the previous step, and publishes each robot's command on ``cmd_vel_topic``
 (geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stamped``). Until every robot
 has reported a pose it commands everyone to stand still; a robot whose pose is older
-than ``pose_timeout`` seconds is commanded to stand still (with a warning).
+than ``pose_timeout`` seconds is commanded to stand still (with a warning). Poses are
+read from their CDR bytes (:func:`~swarm_sim_node.ros_messages.pose_stamped_of`, about
+30 times cheaper than deserialising a PoseStamped).
 
 Every command and beacon set is answered on ``/swarm/command_status`` (std_msgs/String):
 ``{"status": "accepted" | "rejected", "kind": "command" | "beacons", "id": ...,
@@ -57,7 +59,7 @@ from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.qos import publisher_events, subscription_events
-from swarm_sim_node.ros_messages import quaternion_to_yaw
+from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw
 from swarm_sim_node.spin import run_node
 
 NODE_NAME = "swarm_behaviors"
@@ -103,7 +105,8 @@ class SwarmBehaviorsNode(Node):
                          else ReliabilityPolicy.BEST_EFFORT)
         for i in range(n):
             self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
-                                     lambda m, i=i: self._on_pose(i, m), qos, event_callbacks=subscription_events(i))
+                                     lambda m, i=i: self._on_pose(i, m), qos, event_callbacks=subscription_events(i),
+                                     raw=True)
             self.create_subscription(Bool, topics.robot_topic(p["bumper_topic"], i),
                                      lambda m, i=i: self._on_bumper(i, m), qos, event_callbacks=subscription_events(i))
         self.create_subscription(String, topics.COMMAND, self._on_command, 10)
@@ -127,9 +130,9 @@ class SwarmBehaviorsNode(Node):
 
     # ------------------------------------------------------------ inputs
 
-    def _on_pose(self, i: int, msg: PoseStamped) -> None:
-        q, x, y = msg.pose.orientation, msg.pose.position.x, msg.pose.position.y
-        yaw = quaternion_to_yaw(q.x, q.y, q.z, q.w)
+    def _on_pose(self, i: int, data: bytes) -> None:
+        _, x, y, _, qx, qy, qz, qw = pose_stamped_of(data)
+        yaw = quaternion_to_yaw(qx, qy, qz, qw)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
             self._warn(i, f"ignoring a pose with a non-finite position or orientation ({x}, {y}, yaw {yaw})")
             return

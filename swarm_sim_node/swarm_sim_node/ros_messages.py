@@ -78,3 +78,17 @@ def pose_stamped_from_cdr(data: bytes) -> tuple[int, float, float, float, float,
     if len(data) < offset + _POSE.size:
         return None
     return (sec * NS_PER_S + nanosec, *_POSE.unpack_from(data, offset))
+
+
+def pose_stamped_of(data: bytes) -> tuple[int, float, float, float, float, float, float, float]:
+    """``(stamp ns, x, y, z, qx, qy, qz, qw)`` of a serialised geometry_msgs/PoseStamped in any encoding:
+    :func:`pose_stamped_from_cdr`, deserialising only what it cannot read."""
+    pose = pose_stamped_from_cdr(data)
+    if pose is not None:
+        return pose
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import deserialize_message
+
+    msg = deserialize_message(data, PoseStamped)
+    p, q = msg.pose.position, msg.pose.orientation
+    return (stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec), p.x, p.y, p.z, q.x, q.y, q.z, q.w)

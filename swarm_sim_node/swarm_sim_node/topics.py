@@ -33,13 +33,15 @@ WORLD_FRAME = "world"
 BASE_FRAME = "robot_{i}/base_link"
 LASER_FRAME = "robot_{i}/laser"
 
-SENSOR_DEPTH = 100
-"""History depth of the simulator's publishers (10 s of sensor messages at 10 Hz).
+SENSOR_DEPTH = 40
+"""History depth of the simulator's publishers (4 s of sensor messages at 10 Hz).
 
 A reliable writer can resend only what is still in its history, and FastDDS asks for
-lost samples only after a heartbeat (every 3 s by default): with 10 messages, a sample
-dropped in transport while a busy subscriber's process was descheduled was gone before
-anyone asked for it (100 robots recorded on a loaded machine lost 45 of 57,400)."""
+lost samples after a heartbeat (every 3 s by default, or piggybacked on data more often
+the shallower the history): with 10 messages, a sample dropped in transport while a
+busy subscriber was descheduled was gone before anyone asked for it (a recorder frozen
+for 2.5 s lost 405 of 3,040 stamped messages; 25: 40 lost); with 100, repairs came up
+to 3 s late; 40 lost none and repaired within about a second (tests/test_bag_under_load.py)."""
 INPUT_DEPTH = 100
 """History depth of subscriptions that must not drop data when their node lags behind."""
 

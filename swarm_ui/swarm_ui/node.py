@@ -41,7 +41,6 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float32, Float32MultiArray, String
 from std_srvs.srv import Trigger
@@ -53,7 +52,7 @@ from swarm_behaviors.node import STATE_QOS
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena
 from swarm_sim_node.qos import subscription_events
-from swarm_sim_node.ros_messages import pose_stamped_from_cdr, quaternion_to_yaw, stamp_to_ns
+from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, stamp_to_ns
 from swarm_sim_node.spin import run_node
 from swarm_bags.errors import BagError
 from swarm_bags.recorder_node import SESSION_QOS, BagRecorder
@@ -136,12 +135,7 @@ class SwarmUiNode(Node):
     # ------------------------------------------------------------ topics -> scene
 
     def _on_pose(self, i: int, data: bytes) -> None:
-        pose = pose_stamped_from_cdr(data)
-        if pose is None:
-            msg = deserialize_message(data, PoseStamped)
-            p, q = msg.pose.position, msg.pose.orientation
-            pose = (stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
-        stamp, x, y, _, qx, qy, qz, qw = pose
+        stamp, x, y, _, qx, qy, qz, qw = pose_stamped_of(data)
         with self._lock:
             self.scene.set_pose(i, stamp, x, y, quaternion_to_yaw(qx, qy, qz, qw))
 
