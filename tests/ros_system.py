@@ -84,9 +84,9 @@ class Probe(BackgroundNode):
         with self.lock:
             self.messages[topic].clear()
 
-    def publisher(self, topic: str, msg_type, *, wait: float = 15.0):
+    def publisher(self, topic: str, msg_type, *, qos: QoSProfile | int = 10, wait: float = 15.0):
         """A publisher on ``topic``, returned once a subscriber is matched."""
-        pub = self.node.create_publisher(msg_type, topic, 10)
+        pub = self.node.create_publisher(msg_type, topic, qos)
         wait_until(lambda: pub.get_subscription_count() > 0, wait, f"a subscriber of {topic}")
         return pub
 

@@ -150,6 +150,21 @@ def test_paths_that_are_not_bags_give_one_line_errors(tmp_path, capsys):
             assert "Traceback" not in err
 
 
+def test_recover_rewrites_a_corrupt_metadata_yaml_beside_an_intact_mcap(tmp_path, capsys):
+    make_bag(tmp_path / "b")
+    full = read_bag(tmp_path / "b")
+    (tmp_path / "b" / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n")
+    code, _, err = run_cli(capsys, "bag", "info", tmp_path / "b")
+    assert code == 2
+    assert_one_line_error(err, "unreadable metadata", "bag recover")
+    code, out, err = run_cli(capsys, "bag", "recover", tmp_path / "b")
+    assert code == 0, err
+    assert "Traceback" not in err
+    bag = read_bag(tmp_path / "b")
+    assert bag.complete and len(bag.messages) == len(full.messages)
+    assert (tmp_path / "b" / "metadata.yaml.damaged").read_text().startswith("rosbag2_bagfile_information: [")
+
+
 def test_bag_missing_required_topics_is_refused(tmp_path, capsys):
     make_bag(tmp_path / "m", skip_topics=("/robot_1/odom", "/vicon/robot_1/robot_1"))
     code, out, err = run_cli(capsys, "bag", "info", tmp_path / "m")

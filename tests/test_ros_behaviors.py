@@ -15,6 +15,7 @@ from geometry_msgs.msg import PoseStamped, Twist
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from swarm_sim_node.qos import COMMAND_QOS
 from swarm_sim_node.robot_model import RADIUS
 from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
 
@@ -30,14 +31,15 @@ def swarm(tmp_path_factory):
     common = {"robots": ROBOTS, "arena_file": arena_path("foraging"), "seed": 5}
     params = {"swarm_sim": {**common, "rate_factor": 4.0},
               "swarm_behaviors": {**common, "use_sim_time": True}}
-    with running_nodes([SIM, BEHAVIORS], params, log_dir):
+    with running_nodes([SIM, BEHAVIORS], params, log_dir) as supervisor:
         probe = Probe()
+        probe.behaviors_log = supervisor.processes[1].log_path
         try:
             for i in range(ROBOTS):
                 probe.record(f"/vicon/robot_{i}/robot_{i}", PoseStamped,
                              convert=lambda m: (m.pose.position.x, m.pose.position.y,
                                                   m.header.stamp.sec + m.header.stamp.nanosec * 1e-9))
-            probe.record("/swarm/command_status", String, convert=lambda m: json.loads(m.data))
+            probe.record("/swarm/command_status", String, qos=COMMAND_QOS, convert=lambda m: json.loads(m.data))
             for i in range(ROBOTS):
                 probe.record(f"/robot_{i}/cmd_vel", Twist, convert=lambda m: (m.linear.x, m.angular.z))
             wait_until(lambda: len(probe.received(f"/vicon/robot_{ROBOTS - 1}/robot_{ROBOTS - 1}")) > 0, 30, "poses")
@@ -149,6 +151,8 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
         ('{"behavior": "come", "robots": "all", "target": [NaN, 0.0]}', "target[0]: must be finite"),
         ('{"behavior": "come", "robots": "all", "target": [1e400, 0.0]}', "target[0]: must be finite"),
         ('{"behavior": "stop", "robots": [100000000000000000000000000]}', "robots[0]: robot id"),
+        ('{"behavior": "stop", "robots": [' + "9" * 5000 + "]}",
+         "robots[0]: must be an integer robot id, got an integer of 5000 digits"),
         ("x" * 1_000_000, "data: too large"),
         ('{"behavior": 7, "robots": "all"}', "behavior: must be a string"),
         ("[1, 2, 3]", "data: must be a JSON object"),
@@ -177,8 +181,44 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
     for (text, reason), status in zip(bad_commands + bad_beacons, by_kind("command")[:-1] + by_kind("beacons")):
         assert status["status"] == "rejected" and status["reason"].startswith(reason), (text[:60], status)
     assert by_kind("command")[-1] == {"status": "accepted", "kind": "command", "id": None}
+    assert "Traceback" not in probe.behaviors_log.read_text(errors="replace")
 
     target = np.array([1.0, -0.5])
     wait_until(lambda: (np.linalg.norm(positions(probe)[[0, 2]] - target, axis=1)
                         < np.linalg.norm(start[[0, 2]] - target, axis=1) - 0.3).all(), 30,
                "robots 0 and 2 to approach the target")
+
+
+def test_a_burst_of_commands_and_beacon_sets_is_answered_completely_and_in_order(swarm):
+    """50 commands back to back then a stop, and 50 beacon sets: every one answered, in the order sent.
+
+    The publisher uses the node's command QoS (reliable, keep-all), as every project client
+    does; a keep-last sender would itself drop samples of a burst before they are delivered.
+    """
+    probe = swarm
+    commands = probe.publisher("/swarm/command", String, qos=COMMAND_QOS)
+    beacons = probe.publisher("/swarm/beacons", String, qos=COMMAND_QOS)
+    wait_until(lambda: commands.get_subscription_count() > 0 and beacons.get_subscription_count() > 0, 15,
+               "the behaviours node's subscriptions")
+    probe.clear("/swarm/command_status")
+    sent = []
+    for k in range(50):
+        behavior = ("random", "deploy", "stop")[k % 3]
+        sent.append(("command", f"burst-{k}"))
+        commands.publish(String(data=json.dumps({"behavior": behavior, "robots": "all", "id": f"burst-{k}"})))
+    sent.append(("command", "burst-stop"))
+    commands.publish(String(data=json.dumps({"behavior": "stop", "robots": "all", "id": "burst-stop"})))
+    for k in range(50):
+        sent.append(("beacons", f"set-{k}"))
+        zone = {"center": [0.0, 0.0], "radius": 0.1 + 0.01 * k, "behavior": "stop"}
+        beacons.publish(String(data=json.dumps({"id": f"set-{k}", "beacons": [zone] if k < 49 else []})))
+
+    def answered(kind):
+        return [s["id"] for s in probe.received("/swarm/command_status") if s["kind"] == kind]
+    wait_until(lambda: len(answered("command")) >= 51 and len(answered("beacons")) >= 50, 60,
+               "an answer to every command and beacon set of the burst")
+    assert answered("command") == [i for kind, i in sent if kind == "command"]
+    assert answered("beacons") == [i for kind, i in sent if kind == "beacons"]
+    assert all(s["status"] == "accepted" for s in probe.received("/swarm/command_status"))
+    wait_until(lambda: all(np.abs(np.array(probe.received(f"/robot_{i}/cmd_vel")[-3:])).max() == 0
+                           for i in range(ROBOTS)), 30, "every robot commanded to stop by the final stop")

@@ -43,13 +43,15 @@ def test_teleop_and_beacon_dry_runs_print_the_message_and_the_ros2_line(capsys):
     assert json.loads(message) == {"behavior": "come", "robots": [0, 2], "target": [1.0, -0.5], "max_speed": 0.2,
                                    "id": "t1"}
     assert published_data(line) == message
-    assert cli.main(["beacon", "set", "--beacon=-1.3,0,0.5,come,1.3,0", "--beacon", "1,1,0.3,stop", "--dry-run"]) == 0
+    assert cli.main(["beacon", "set", "--beacon=-1.3,0,0.5,come,1.3,0", "--beacon", "1,1,0.3,stop", "--id", "s1",
+                     "--dry-run"]) == 0
     message, line = capsys.readouterr().out.splitlines()
-    assert json.loads(message) == {"beacons": [
+    assert json.loads(message) == {"id": "s1", "beacons": [
         {"id": "b0", "center": [-1.3, 0.0], "radius": 0.5, "behavior": "come", "target": [1.3, 0.0]},
         {"id": "b1", "center": [1.0, 1.0], "radius": 0.3, "behavior": "stop"}]}
     assert cli.main(["beacon", "clear", "--dry-run"]) == 0
-    assert json.loads(capsys.readouterr().out.splitlines()[0]) == {"beacons": []}
+    cleared = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert cleared["beacons"] == [] and cleared["id"].startswith("beacon-")
 
 
 def test_negative_coordinates_need_no_equals_sign(capsys):

@@ -3,8 +3,9 @@
 ``swarmgail beacon set --beacon 1.3,0,0.5,come,-1.3,0 --beacon -1.3,0,0.5,come,1.3,0``
 replaces the beacon set by these two (ids b0, b1); ``swarmgail beacon clear`` removes
 every beacon. Each ``--beacon`` is ``X,Y,RADIUS,BEHAVIOR[,TX,TY[,MAX_SPEED]]`` (metres,
-m/s). Prints the behaviours node's reply; exit status 0 accepted, 1 rejected, 2 no
-answer. ``--dry-run`` prints the JSON and the equivalent ``ros2 topic pub --once`` line.
+m/s). The set carries an ``id`` (``--id``, default generated) that the reply echoes.
+Prints the behaviours node's reply; exit status 0 accepted, 1 rejected, 2 bad
+arguments, 3 no behaviours node answered. ``--dry-run`` prints the JSON and the equivalent ``ros2 topic pub --once`` line.
 """
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import sys
 
 from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_beacons
 from swarm_behaviors.command_client import EXIT_REJECTED
-from swarmgail.ros2_cli import publish_message
+from swarmgail.ros2_cli import generated_id, publish_message
 
 
 def parse_beacon(text: str) -> dict:
@@ -43,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             help="a beacon (repeat for several), e.g. --beacon -1,0,0.5,stop")
     clear_parser = sub.add_parser("clear", help="remove every beacon", description="remove every beacon")
     for p in (set_parser, clear_parser):
+        p.add_argument("--id", default=None, help="tag of the set, echoed in the status (default: generated)")
         p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (default 5)")
         p.add_argument("--dry-run", action="store_true", help="print the message and the ros2 command; send nothing")
 
@@ -50,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def build_beacons(args: argparse.Namespace) -> dict:
     """The ``/swarm/beacons`` object of the arguments, checked against the schema."""
     beacons = [{"id": f"b{i}", **b} for i, b in enumerate(args.beacon)] if args.action == "set" else []
-    message = {"beacons": beacons}
+    message = {"id": args.id or generated_id("beacon"), "beacons": beacons}
     parse_beacons(message)
     return message
 
@@ -63,5 +65,5 @@ def run(args: argparse.Namespace) -> int:
     except CommandError as exc:
         print(f"rejected: {exc}", file=sys.stderr)
         return EXIT_REJECTED
-    return publish_message(topics.BEACONS, message, kind="beacons", command_id=None,
+    return publish_message(topics.BEACONS, message, kind="beacons", command_id=message["id"],
                            timeout=args.timeout, dry_run=args.dry_run)

@@ -3,11 +3,18 @@ line that does it, for users with a full ROS install."""
 from __future__ import annotations
 
 import json
+import os
 import sys
+import time
 
 from swarm_behaviors.command_client import EXIT_ACCEPTED, send
 
 from swarmgail.ros_env import apply_ros_defaults
+
+
+def generated_id(prefix: str) -> str:
+    """A request id unique enough to match its answer: ``<prefix>-<pid>-<ms>``."""
+    return f"{prefix}-{os.getpid()}-{int(time.time() * 1000) % 10**9}"
 
 
 def ros2_pub_line(topic: str, json_text: str) -> str:

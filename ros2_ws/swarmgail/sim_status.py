@@ -2,22 +2,20 @@
 
 Subscribes ``/clock`` and ``/swarm/reward``; :meth:`SimStatus.line` is the simulated
 time, the real-time factor over the last few seconds (simulated seconds per wall
-second) and the latest reward with the running return. Publishes the session (see
-:mod:`swarm_bags.session`) once, latched, so a recorder started later knows what
-it records; its ``extra["orchestrator"]`` (host, pid, wall-clock start) tells two
-``swarmgail sim`` runs in one domain apart.
+second) and the latest reward with the running return, or ``PAUSED`` once ``/clock`` has
+not advanced for :data:`PAUSED_AFTER` wall seconds (the simulator is paused, or stalled).
+Publishes the session (see :mod:`swarm_bags.session`) once, latched, so a recorder
+started later knows what it records; its ``extra["orchestrator"]`` (host, pid,
+wall-clock start) tells two ``swarmgail sim`` runs in one domain apart.
 
-Two simulators in one domain show in two ways: another orchestrator's session
-(:attr:`SimStatus.others`), and ``/clock`` stepping backwards
-(:attr:`SimStatus.clock_jump`; one simulator's clock never does), which also catches a
-simulator started some other way. A killed process's stale discovery entry shows in
-neither: it sends nothing.
+Two simulators in one domain show in two ways (:mod:`swarm_sim_node.domain`, the one
+detection every starter uses): another orchestrator's session (:attr:`SimStatus.others`),
+and ``/clock`` stepping backwards (:attr:`SimStatus.clock`), which also catches a
+simulator started some other way.
 """
 from __future__ import annotations
 
 import dataclasses
-import os
-import socket
 import time
 from collections import deque
 
@@ -27,33 +25,18 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float32, String
 
 from swarm_sim_node import topics
-from swarm_bags.errors import BagError
+from swarm_sim_node.domain import (DOMAIN_CHECK, ClockWatch, describe_owner, foreign_clock, is_newcomer,
+                                   process_identity, session_owner)
 from swarm_bags.recorder_node import SESSION_QOS
 from swarm_bags.session import Session
 from swarm_bags.topics import SESSION
 
+__all__ = ["DOMAIN_CHECK", "PAUSED_AFTER", "RTF_WINDOW", "SimStatus", "foreign_clock"]
+
 RTF_WINDOW = 5.0
 """Wall seconds over which the real-time factor is measured."""
-DOMAIN_CHECK = 10.0
-"""With an unbounded simulator: wall seconds after start within which /clock stepping back makes
-this run the newcomer (localhost discovery matches within about 3 s)."""
-
-
-def orchestrator_identity() -> dict:
-    """This process as a session records it: ``{"host", "pid", "started"}`` (wall-clock s)."""
-    return {"host": socket.gethostname(), "pid": os.getpid(), "started": time.time()}
-
-
-def foreign_clock(ahead: float, elapsed: float, rate_factor: float) -> bool:
-    """Whether the clock that ran ``ahead`` (s) cannot be our simulator's, ``elapsed`` wall s after our start.
-
-    Ours started after us and runs at most ``rate_factor`` (plus a second's slack); an
-    unbounded simulator could be anywhere, so then only a jump within ``DOMAIN_CHECK`` s of
-    our start counts.
-    """
-    if rate_factor > 0:
-        return ahead > rate_factor * (elapsed + 1.0)
-    return elapsed < DOMAIN_CHECK
+PAUSED_AFTER = 2.0
+"""Wall seconds without a /clock advance after which the status line says PAUSED."""
 
 
 class SimStatus(Node):
@@ -61,14 +44,13 @@ class SimStatus(Node):
 
     def __init__(self, *, session: Session, **kwargs):
         super().__init__("swarmgail_sim", **kwargs)
-        self.identity = orchestrator_identity()
+        self.identity = process_identity()
         session = dataclasses.replace(session, extra={**session.extra, "orchestrator": self.identity})
         self.others: dict[tuple, dict] = {}
         """Other orchestrators' identities seen on the session topic, by (host, pid)."""
-        self.sim_time: float | None = None
-        """Latest /clock (s), None before the first."""
-        self.clock_jump: tuple[float, float] | None = None
-        """The first backward step of /clock seen, (from s, to s): two simulators publish it."""
+        self.clock = ClockWatch()
+        self._clock_advanced: float | None = None
+        """Wall (monotonic) time /clock last advanced."""
         self.reward: float | None = None
         self.total_reward = 0.0
         self.rewards = 0
@@ -80,20 +62,21 @@ class SimStatus(Node):
         self._session_pub = self.create_publisher(String, SESSION, SESSION_QOS)
         self._session_pub.publish(String(data=session.to_json()))
 
+    @property
+    def sim_time(self) -> float | None:
+        """Latest /clock (s), None before the first."""
+        return self.clock.now
+
     def _on_clock(self, msg: Clock) -> None:
         now = msg.clock.sec + msg.clock.nanosec * 1e-9
-        if self.clock_jump is None and self.sim_time is not None and now < self.sim_time:
-            self.clock_jump = (self.sim_time, now)
-        self.sim_time = now
+        if self.clock.now is None or now != self.clock.now:
+            self._clock_advanced = time.monotonic()
+        self.clock.update(now)
 
     def _on_session(self, msg: String) -> None:
-        try:
-            who = Session.from_json(msg.data).extra.get("orchestrator")
-            key = (who["host"], who["pid"])
-        except (BagError, KeyError, TypeError):  # not a session, or another tool's: nobody to tell apart
-            return
-        if who != self.identity:
-            self.others[key] = who
+        who = session_owner(msg.data)
+        if who is not None and who != self.identity:  # without an owner: another tool's, nobody to tell apart
+            self.others[(who["host"], who["pid"])] = who
 
     def domain_conflict(self, *, elapsed: float, rate_factor: float) -> tuple[str, bool] | None:
         """``(what was seen, whether this run is the newcomer)`` once a second simulator shows, else None.
@@ -103,13 +86,18 @@ class SimStatus(Node):
         :func:`foreign_clock`.
         """
         if self.others:
-            seen = "another swarmgail sim ({})".format(", ".join(
-                f"pid {o['pid']} on {o['host']}" for o in self.others.values()))
-            return seen, any(o.get("started", float("inf")) <= self.identity["started"] for o in self.others.values())
-        if self.clock_jump is not None:
-            seen = "/clock went back from {:.1f} s to {:.1f} s: another simulator".format(*self.clock_jump)
-            return seen, foreign_clock(self.clock_jump[0], elapsed, rate_factor)
+            seen = "another swarmgail sim ({})".format(", ".join(describe_owner(o) for o in self.others.values()))
+            return seen, is_newcomer(self.identity, list(self.others.values()))
+        if self.clock.jump is not None:
+            return self.clock.describe_jump(), foreign_clock(self.clock.jump[0], elapsed, rate_factor)
         return None
+
+    def paused_for(self, now: float | None = None) -> float | None:
+        """Wall seconds /clock has stood still, once that is at least :data:`PAUSED_AFTER`; else None."""
+        if self._clock_advanced is None:
+            return None
+        still = (time.monotonic() if now is None else now) - self._clock_advanced
+        return still if still >= PAUSED_AFTER else None
 
     def _on_reward(self, msg: Float32) -> None:
         self.reward = msg.data
@@ -134,6 +122,9 @@ class SimStatus(Node):
             return "waiting for /clock ..."
         rtf = self.real_time_factor()
         text = f"sim {self.sim_time:8.1f} s | RTF {'  -  ' if rtf is None else f'{rtf:5.2f}'}"
+        paused = self.paused_for()
+        if paused is not None:
+            text += f" | PAUSED (clock still for {paused:.0f} s; ros2 service call /swarm_sim/resume resumes)"
         if self.reward is None:
             return text + " | waiting for /swarm/reward ..."
         reward, total = self.reward + 0.0, self.total_reward + 0.0  # + 0.0: no "-0.000"

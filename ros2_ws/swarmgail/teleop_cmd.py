@@ -3,19 +3,17 @@
 ``swarmgail teleop come --robots 0,2 --target 1.0,-0.5`` publishes
 ``{"behavior": "come", "robots": [0, 2], "target": [1.0, -0.5], "id": ...}``, waits for the
 behaviours node's reply on ``/swarm/command_status`` and prints it. Exit status: 0
-accepted, 1 rejected (locally or by the node), 2 no behaviours node answered.
+accepted, 1 rejected (locally or by the node), 2 bad arguments, 3 no behaviours node answered.
 ``--dry-run`` prints the JSON and the equivalent ``ros2 topic pub --once`` line instead.
 """
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import time
 
 from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_command
 from swarm_behaviors.command_client import EXIT_REJECTED
-from swarmgail.ros2_cli import publish_message
+from swarmgail.ros2_cli import generated_id, publish_message
 
 
 def parse_robots(text: str):
@@ -59,7 +57,7 @@ def build_command(args: argparse.Namespace) -> dict:
         command["target"] = args.target
     if args.max_speed is not None:
         command["max_speed"] = args.max_speed
-    command["id"] = args.id or f"teleop-{os.getpid()}-{int(time.time() * 1000) % 10**9}"
+    command["id"] = args.id or generated_id("teleop")
     parse_command(command, n_robots=None)
     return command
 

@@ -1,9 +1,12 @@
 """``swarmgail bag info``: what a bag holds and what is wrong with it.
 
 ``problems`` make a bag unfit for training (not closed, truncated, damaged chunks,
-no session, missing required topics, a different mission than asked for);
-``warnings`` are worth a look but do not (gaps in a periodic topic, topics that
-start late or stop early). Times are seconds relative to the bag's first message.
+no session, missing required topics, a different mission than asked for, and signs
+of a second system in the domain or an overloaded recorder: ``/clock`` going back or
+skipping ahead, a gap in the recording of ``/clock``, messages recorded more than
+:data:`LATE_LIMIT` after their header stamps); ``warnings`` are worth a look but do not
+(gaps in another periodic topic, topics that start late or stop early). Times are
+seconds relative to the bag's first message.
 
 The return is the sum of ``/swarm/reward``; when the session gives the episode
 (``episode_start`` and ``duration``), only over the episode's steps: the rewards
@@ -13,6 +16,7 @@ the rollouts of :mod:`swarm_bags.trajectories` count it.
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,6 +32,11 @@ GAP_FACTOR = 3.0
 """A gap is an interval longer than this many times the topic's median interval ..."""
 MIN_GAP = 0.3
 """... and longer than this many seconds."""
+LATE_LIMIT = 1.0
+"""Seconds after its header stamp beyond which a message counts as recorded late."""
+STAMPED_TYPES = frozenset({"geometry_msgs/msg/PoseStamped", "nav_msgs/msg/Odometry", "sensor_msgs/msg/LaserScan",
+                           "geometry_msgs/msg/TwistStamped", "rosgraph_msgs/msg/Clock"})
+"""Types whose CDR data starts with a builtin_interfaces/Time (a header stamp, or the clock itself)."""
 
 
 @dataclass(frozen=True)
@@ -81,6 +90,62 @@ def _gaps(name: str, times: np.ndarray, start: float, end: float) -> list[str]:
     return out
 
 
+def leading_stamp(data: bytes) -> int:
+    """The builtin_interfaces/Time (ns) a message of :data:`STAMPED_TYPES` starts with, from its CDR bytes."""
+    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)  # 0x0001: little-endian CDR
+    return sec * 1_000_000_000 + nanosec
+
+
+def _clock_problems(values: np.ndarray, times: np.ndarray, start: float) -> list[str]:
+    """/clock values (s) in recording order that go back or skip ahead; ``times`` are their log times (s)."""
+    out = []
+    if len(values) < 2:
+        return out
+    step = np.diff(values)
+    back = np.flatnonzero(step < 0)
+    if len(back):
+        i = back[0]
+        out.append(f"/clock went back {len(back)} time(s), first from {values[i]:.2f} s to {values[i + 1]:.2f} s "
+                   f"at {times[i + 1] - start:.2f} s: a second simulator in the domain")
+    forward = step[step > 0]
+    if len(forward) >= 5:
+        threshold = max(GAP_FACTOR * float(np.median(forward)), MIN_GAP)
+        skips = np.flatnonzero(step > threshold)
+        if len(skips):
+            i = skips[0]
+            out.append(f"/clock skipped ahead {len(skips)} time(s), first from {values[i]:.2f} s to "
+                       f"{values[i + 1]:.2f} s at {times[i + 1] - start:.2f} s")
+    return out
+
+
+def _late(bag: Bag, types: dict[str, str]) -> list[str]:
+    """Messages logged more than :data:`LATE_LIMIT` after (or before) their header stamps, when the stamps
+    share the bag's time base (sim clock, or wall stamps within an hour of the log times)."""
+    lags: dict[str, np.ndarray] = {}
+    stamped = {t for t, ty in types.items() if ty in STAMPED_TYPES and t != T.CLOCK}
+    by_topic: dict[str, list[tuple[int, int]]] = {t: [] for t in stamped}
+    for m in bag.messages:
+        if m.topic in by_topic and len(m.data) >= 12:
+            by_topic[m.topic].append((m.log_time, leading_stamp(m.data)))
+    for topic, pairs in by_topic.items():
+        if pairs:
+            arr = np.asarray(pairs, dtype=np.int64)
+            lags[topic] = (arr[:, 0] - arr[:, 1]) * 1e-9
+    if not lags:
+        return []
+    every = np.concatenate(list(lags.values()))
+    if abs(float(np.median(every))) > 3600.0:
+        return []  # e.g. sim-stamped messages recorded with --clock wall: no common time base
+    late = {t: lag[np.abs(lag) > LATE_LIMIT] for t, lag in lags.items()}
+    count = sum(len(v) for v in late.values())
+    if not count:
+        return []
+    worst_topic = max((t for t in late if len(late[t])), key=lambda t: np.abs(late[t]).max())
+    worst = late[worst_topic][np.argmax(np.abs(late[worst_topic]))]
+    return [f"{count} of {len(every)} stamped messages recorded more than {LATE_LIMIT:g} s from their header "
+            f"stamps (worst {worst:+.2f} s on {worst_topic})"]
+
+
 def summarize(bag: Bag, *, mission: str | None = None) -> BagInfo:
     """:class:`BagInfo` of a bag already read; ``mission`` adds a check that the bag records it."""
     counts = bag.counts()
@@ -111,8 +176,14 @@ def summarize(bag: Bag, *, mission: str | None = None) -> BagInfo:
         info.topics.append(TopicSummary(name=name, type=types.get(name, ""), count=counts[name], rate_hz=rate,
                                         first_s=ts[0] - start if len(ts) else None,
                                         last_s=ts[-1] - start if len(ts) else None))
-        if name not in EVENT_TOPICS:
+        if name == T.CLOCK:
+            info.problems.extend(_gaps(name, ts, start, end))
+        elif name not in EVENT_TOPICS:
             info.warnings.extend(_gaps(name, ts, start, end))
+    clock = [m for m in bag.messages if m.topic == T.CLOCK and len(m.data) >= 12]
+    info.problems.extend(_clock_problems(np.array([leading_stamp(m.data) * 1e-9 for m in clock]),
+                                         np.array([m.time for m in clock]), start))
+    info.problems.extend(_late(bag, types))
     if session is None:
         info.problems.append(f"no session: {bag.session_error}")
     else:
@@ -130,14 +201,15 @@ def bag_info(path: str | Path, *, mission: str | None = None) -> BagInfo:
     return summarize(read_bag(path), mission=mission)
 
 
-def _size(n: int) -> str:
+def format_size(n: int) -> str:
+    """``12.3 kB`` or ``1.23 MB``."""
     return f"{n / 1e6:.2f} MB" if n >= 1e5 else f"{n / 1e3:.1f} kB"
 
 
 def format_info(info: BagInfo) -> str:
     """Human-readable report, one topic per line."""
     state = "closed and indexed" if info.closed and info.indexed else "closed, no index" if info.closed else "NOT closed"
-    lines = [f"bag:       {info.path}  ({info.file_name}, {_size(info.size)}, {state}"
+    lines = [f"bag:       {info.path}  ({info.file_name}, {format_size(info.size)}, {state}"
              f"{'' if info.has_metadata else ', no metadata.yaml'})"]
     if info.mission is not None:
         lines.append(f"mission:   {info.mission}   robots: {info.n_robots}   seed: {info.seed}   clock: {info.clock}")

@@ -255,8 +255,13 @@ class Bag:
         return self.messages[-1].log_time if self.messages else None
 
 
-def resolve_bag(path: str | Path) -> tuple[Path, Path, dict[str, Any] | None]:
-    """(bag directory, MCAP file, metadata or None) of a bag directory or its ``.mcap`` file."""
+def resolve_bag(path: str | Path) -> tuple[Path, Path, dict[str, Any] | None, str | None]:
+    """(bag directory, MCAP file, metadata or None, why the metadata was unusable or None).
+
+    A metadata.yaml that cannot be read (corrupt YAML, not rosbag2 metadata) does not
+    hide an intact MCAP file beside it: the bag is then read as if it had none, and the
+    fourth element names the problem (``bag recover`` rewrites the file).
+    """
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag (the path does not exist)")
@@ -268,8 +273,11 @@ def resolve_bag(path: str | Path) -> tuple[Path, Path, dict[str, Any] | None]:
             meta = None
         if meta is not None and path.name not in [Path(p).name for p in meta["relative_file_paths"]]:
             meta = None
-        return bag_dir, path, meta
-    meta = read_metadata(path)
+        return bag_dir, path, meta, None
+    try:
+        meta, meta_error = read_metadata(path), None
+    except BagError as exc:
+        meta, meta_error = None, str(exc)
     if meta is not None:
         names = [Path(p).name for p in meta["relative_file_paths"]]
         if len(names) != 1:
@@ -277,13 +285,14 @@ def resolve_bag(path: str | Path) -> tuple[Path, Path, dict[str, Any] | None]:
         file_path = path / names[0]
         if not file_path.exists():
             raise BagError(f"{path}: metadata.yaml lists {names[0]}, which is missing")
-        return path, file_path, meta
+        return path, file_path, meta, None
     candidates = sorted(p for p in path.glob("*.mcap") if p.is_file())
     if not candidates:
-        raise BagError(f"{path}: not a bag (no metadata.yaml and no .mcap file)")
+        raise BagError(meta_error or f"{path}: not a bag (no metadata.yaml and no .mcap file)")
     if len(candidates) > 1:
-        raise BagError(f"{path}: no metadata.yaml and several .mcap files ({', '.join(p.name for p in candidates)})")
-    return path, candidates[0], None
+        what = "an unusable metadata.yaml" if meta_error else "no metadata.yaml"
+        raise BagError(f"{path}: {what} and several .mcap files ({', '.join(p.name for p in candidates)})")
+    return path, candidates[0], None, meta_error
 
 
 def _session_of(messages: list[BagMessage], meta: dict[str, Any] | None) -> tuple[Session | None, str | None]:
@@ -306,11 +315,13 @@ def _session_of(messages: list[BagMessage], meta: dict[str, Any] | None) -> tupl
 
 def read_bag(path: str | Path) -> Bag:
     """Read a bag directory (or its ``.mcap`` file), however it ended; see :class:`Bag` for the problems."""
-    bag_dir, file_path, meta = resolve_bag(path)
+    bag_dir, file_path, meta, meta_error = resolve_bag(path)
     scan = scan_mcap(file_path)
     messages = sorted(scan.messages, key=lambda m: m.log_time)
     problems = []
-    if meta is None:
+    if meta_error is not None:
+        problems.append(f"{meta_error}; run `swarmgail bag recover` to rewrite it")
+    elif meta is None:
         problems.append("no metadata.yaml (the recording was not closed; run `swarmgail bag recover`)")
     if scan.profile != "ros2":
         problems.append(f"MCAP profile is {scan.profile!r}, not 'ros2'")

@@ -2,8 +2,12 @@
 
 Used by ``swarmgail teleop`` and ``swarmgail beacon`` (and any client of the interface): publish a std_msgs/String on
 ``/swarm/command`` or ``/swarm/beacons`` once a subscriber is matched, then wait for
-the matching reply on ``/swarm/command_status`` (by ``id`` for commands; the next
-``beacons`` reply for beacon sets, which carry no id).
+the matching reply on ``/swarm/command_status`` (by ``id``; without one, the next reply
+of the same kind).
+
+Exit statuses of the clients (:attr:`Reply.exit_code`): :data:`EXIT_ACCEPTED` 0,
+:data:`EXIT_REJECTED` 1, :data:`EXIT_NO_ANSWER` 3 (nobody answered); 2 stays argparse's
+"bad arguments".
 """
 from __future__ import annotations
 
@@ -11,7 +15,7 @@ import json
 import time
 from dataclasses import dataclass
 
-EXIT_ACCEPTED, EXIT_REJECTED, EXIT_NO_ANSWER = 0, 1, 2
+EXIT_ACCEPTED, EXIT_REJECTED, EXIT_NO_ANSWER = 0, 1, 3
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,7 @@ def send(topic: str, data: str, *, kind: str, command_id: str | None, timeout: f
     from std_msgs.msg import String
 
     from swarm_sim_node import topics
+    from swarm_sim_node.qos import COMMAND_QOS
 
     replies: list[dict] = []
 
@@ -58,8 +63,8 @@ def send(topic: str, data: str, *, kind: str, command_id: str | None, timeout: f
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = Node("swarmgail_teleop")
-        pub = node.create_publisher(String, topic, 10)
-        sub = node.create_subscription(String, topics.COMMAND_STATUS, on_status, 10)
+        pub = node.create_publisher(String, topic, COMMAND_QOS)
+        sub = node.create_subscription(String, topics.COMMAND_STATUS, on_status, COMMAND_QOS)
 
         def wait_for(condition, seconds: float) -> bool:
             deadline = time.monotonic() + seconds

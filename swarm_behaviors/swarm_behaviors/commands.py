@@ -34,6 +34,8 @@ MAX_ID_LENGTH = 128
 """Longest accepted ``id`` string (characters)."""
 MAX_BEACONS = 64
 """Most beacons in one set."""
+MAX_INT_DIGITS = 100
+"""Longest integer literal (digits) decoded as a number; longer ones are rejected by the field that holds them."""
 
 COMMAND_KEYS = ("behavior", "robots", "target", "max_speed", "id")
 BEACON_KEYS = ("id", "center", "radius", "behavior", "target", "max_speed")
@@ -46,6 +48,22 @@ class CommandError(ValueError):
         super().__init__(f"{field}: {problem}")
         self.field = field
         self.problem = problem
+
+
+@dataclass(frozen=True)
+class HugeInteger:
+    """An integer literal of more than :data:`MAX_INT_DIGITS` digits, left unconverted.
+
+    Python refuses to convert integers of more than 4,300 digits (and converting long ones
+    is slow), so :func:`decode` keeps their length for the field's parser to reject by name.
+    """
+
+    digits: int
+
+
+def _parse_int(text: str) -> int | HugeInteger:
+    digits = len(text.lstrip("-"))
+    return int(text) if digits <= MAX_INT_DIGITS else HugeInteger(digits)
 
 
 @dataclass(frozen=True)
@@ -128,14 +146,17 @@ class Beacon:
         return d[..., 0] ** 2 + d[..., 1] ** 2 <= self.radius ** 2
 
 
-def beacons_to_dict(beacons: Iterable[Beacon]) -> dict[str, Any]:
-    """The ``/swarm/beacons`` JSON object of a beacon set."""
-    return {"beacons": [b.to_dict() for b in beacons]}
+def beacons_to_dict(beacons: Iterable[Beacon], *, set_id: str | None = None) -> dict[str, Any]:
+    """The ``/swarm/beacons`` JSON object of a beacon set (with ``"id": set_id`` when given)."""
+    out: dict[str, Any] = {"beacons": [b.to_dict() for b in beacons]}
+    if set_id is not None:
+        out["id"] = set_id
+    return out
 
 
-def beacons_to_json(beacons: Iterable[Beacon]) -> str:
+def beacons_to_json(beacons: Iterable[Beacon], *, set_id: str | None = None) -> str:
     """The JSON text to publish on ``/swarm/beacons`` (``{"beacons": []}`` clears)."""
-    return json.dumps(beacons_to_dict(beacons))
+    return json.dumps(beacons_to_dict(beacons, set_id=set_id))
 
 
 # ------------------------------------------------------------------ parsing
@@ -157,7 +178,7 @@ def decode(data: Any, field: str = "data", max_bytes: int = MAX_MESSAGE_BYTES) -
     else:
         raise CommandError(field, f"must be JSON text or an object, got {type(data).__name__}")
     try:
-        value = json.loads(data)
+        value = json.loads(data, parse_int=_parse_int)
     except json.JSONDecodeError as exc:
         raise CommandError(field, f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     except RecursionError:
@@ -168,6 +189,8 @@ def decode(data: Any, field: str = "data", max_bytes: int = MAX_MESSAGE_BYTES) -
 
 
 def _kind(value: Any) -> str:
+    if isinstance(value, HugeInteger):
+        return f"an integer of {value.digits} digits"
     return {dict: "an object", list: "a list", str: "a string", bool: "a boolean", type(None): "null"}.get(
         type(value), "a number" if isinstance(value, (int, float)) else type(value).__name__)
 
@@ -188,6 +211,8 @@ def _check_keys(obj: dict, path: str, allowed: Sequence[str], required: Sequence
 
 
 def _number(value: Any, field: str) -> float:
+    if isinstance(value, HugeInteger):
+        raise CommandError(field, f"must be finite, got {_kind(value)}")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise CommandError(field, f"must be a number, got {_kind(value)}")
     try:
@@ -332,10 +357,23 @@ def parse_beacon_list(items: Any, *, bounds: Sequence[float] = DEFAULT_BOUNDS, p
 
 
 def parse_beacons(data: str | bytes | dict, *, bounds: Sequence[float] = DEFAULT_BOUNDS) -> list[Beacon]:
-    """Validate a ``/swarm/beacons`` message ``{"beacons": [...]}`` into the new beacon set.
+    """Validate a ``/swarm/beacons`` message ``{"beacons": [...], "id": ...}`` into the new beacon set.
 
-    Raises :class:`CommandError` naming the first offending field (``beacons[1].radius``).
+    The optional ``id`` (a string, the set's caller tag) is checked and echoed in
+    ``/swarm/command_status``; it does not change the set. Raises :class:`CommandError`
+    naming the first offending field (``beacons[1].radius``).
     """
     obj = decode(data)
-    _check_keys(obj, "", ("beacons",), ("beacons",))
+    _check_keys(obj, "", ("beacons", "id"), ("beacons",))
+    if obj.get("id") is not None:
+        _id(obj["id"], "id")
     return parse_beacon_list(obj["beacons"], bounds=bounds)
+
+
+def request_id(data: Any) -> str | None:
+    """The ``id`` of a command's or beacon set's JSON text if it is a valid id, else None (never raises)."""
+    try:
+        value = decode(data).get("id")
+    except Exception:
+        return None
+    return value if isinstance(value, str) and len(value) <= MAX_ID_LENGTH else None

@@ -15,8 +15,11 @@ than ``pose_timeout`` seconds is commanded to stand still (with a warning).
 
 Every command and beacon set is answered on ``/swarm/command_status`` (std_msgs/String):
 ``{"status": "accepted" | "rejected", "kind": "command" | "beacons", "id": ...,
-"reason": "field: problem"}`` (``id`` is the command's, when it could be read). No
-message, however malformed, stops the node.
+"reason": "field: problem"}`` (``id`` is the command's or beacon set's, when it could be
+read). No message, however malformed, stops the node, and none that reaches it is lost:
+the three topics are reliable and keep-all (:data:`swarm_sim_node.qos.COMMAND_QOS`), and
+each callback handles every message queued on its topic, in arrival order, before the
+next control tick.
 
 Service ``~/reset`` (std_srvs/Trigger): every robot back to stop, the arena's beacons
 restored, random draws re-seeded from ``seed``.
@@ -41,11 +44,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from swarm_behaviors.commands import MAX_ID_LENGTH, CommandError, decode, parse_beacons, parse_command
+from swarm_behaviors.commands import CommandError, parse_beacons, parse_command, request_id
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena
-from swarm_sim_node.qos import publisher_events, subscription_events
+from swarm_sim_node.qos import COMMAND_QOS, publisher_events, subscription_events, take_queued
 from swarm_sim_node.ros_messages import quaternion_to_yaw
 from swarm_sim_node.spin import run_node
 
@@ -90,9 +93,9 @@ class SwarmBehaviorsNode(Node):
                                      lambda m, i=i: self._on_pose(i, m), qos, event_callbacks=subscription_events(i))
             self.create_subscription(Bool, topics.robot_topic(p["bumper_topic"], i),
                                      lambda m, i=i: self._on_bumper(i, m), qos, event_callbacks=subscription_events(i))
-        self.create_subscription(String, topics.COMMAND, self._on_command, 10)
-        self.create_subscription(String, topics.BEACONS, self._on_beacons, 10)
-        self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, 10)
+        self._command_sub = self.create_subscription(String, topics.COMMAND, self._on_command, COMMAND_QOS)
+        self._beacons_sub = self.create_subscription(String, topics.BEACONS, self._on_beacons, COMMAND_QOS)
+        self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, COMMAND_QOS)
         self._stamped = p["cmd_vel_stamped"]
         msg_type = TwistStamped if self._stamped else Twist
         self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10,
@@ -123,13 +126,17 @@ class SwarmBehaviorsNode(Node):
 
     def _on_command(self, msg: String) -> None:
         self._handle("command", msg.data)
+        for queued in take_queued(self._command_sub):
+            self._handle("command", queued.data)
 
     def _on_beacons(self, msg: String) -> None:
         self._handle("beacons", msg.data)
+        for queued in take_queued(self._beacons_sub):
+            self._handle("beacons", queued.data)
 
     def _handle(self, kind: str, data: str) -> None:
         """Parse and apply one command or beacon set; always answer on the status topic."""
-        status = {"status": "accepted", "kind": kind, "id": _command_id(data) if kind == "command" else None}
+        status = {"status": "accepted", "kind": kind, "id": request_id(data)}
         try:
             if kind == "command":
                 command = parse_command(data, n_robots=self.n_robots, bounds=self.arena.bounds)
@@ -189,15 +196,6 @@ class SwarmBehaviorsNode(Node):
         if now - self._last_warning[i] >= WARN_PERIOD:
             self._last_warning[i] = now
             self.get_logger().warning(f"robot_{i}: {text}")
-
-
-def _command_id(data: str):
-    """The ``id`` of a command's JSON text if it is a short string, else None (never raises)."""
-    try:
-        value = decode(data).get("id")
-    except Exception:
-        return None
-    return value if isinstance(value, str) and len(value) <= MAX_ID_LENGTH else None
 
 
 def main(args=None) -> int:

@@ -5,6 +5,7 @@ import pytest
 
 from swarm_behaviors.commands import (
     MAX_BEACONS, MAX_MESSAGE_BYTES, Beacon, Command, CommandError, beacons_to_json, parse_beacons, parse_command,
+    request_id,
 )
 
 N = 3
@@ -97,6 +98,11 @@ BAD_COMMANDS = [
     (b"\xff\xfe{}", "data", "not UTF-8"),
     (None, "data", "JSON text or an object"),
     (3.5, "data", "JSON text or an object"),
+    ('{"behavior": "stop", "robots": [' + "9" * 5000 + "]}", "robots[0]", "integer of 5000 digits"),
+    ('{"behavior": "stop", "robots": [-' + "9" * 5000 + "]}", "robots[0]", "integer of 5000 digits"),
+    ('{"behavior": "come", "robots": "all", "target": [' + "1" * 5000 + ", 0]}", "target[0]", "5000 digits"),
+    ('{"behavior": "random", "robots": "all", "max_speed": ' + "1" * 5000 + "}", "max_speed", "5000 digits"),
+    ('{"behavior": "stop", "robots": "all", "id": ' + "1" * 5000 + "}", "id", "must be a string"),
 ]
 
 
@@ -137,6 +143,9 @@ def test_beacons_parse_with_default_ids_and_round_trip():
                        Beacon(id="park", center=(1.0, 1.0), radius=0.4, behavior="stop", max_speed=0.2)]
     assert parse_beacons(beacons_to_json(beacons)) == beacons
     assert parse_beacons('{"beacons": []}') == []
+    tagged = beacons_to_json(beacons, set_id="set-7")
+    assert json.loads(tagged)["id"] == "set-7" and parse_beacons(tagged) == beacons
+    assert request_id(tagged) == "set-7" and request_id(text) is None and request_id("[oops") is None
 
 
 def _beacon(**overrides):
@@ -167,6 +176,10 @@ BAD_BEACONS = [
     ({"beacons": [_beacon(id=f"b{i}") for i in range(MAX_BEACONS + 1)]}, "beacons", f"at most {MAX_BEACONS}"),
     ({}, "beacons", "missing"),
     ({"beacons": [], "clear": True}, "clear", "unknown key"),
+    ({"beacons": [], "id": 5}, "id", "must be a string"),
+    ({"beacons": [], "id": "x" * 200}, "id", "too long"),
+    ('{"beacons": [{"center": [0, 0], "radius": ' + "1" * 5000 + ', "behavior": "stop"}]}', "beacons[0].radius",
+     "5000 digits"),
     ("[]", "data", "JSON object"),
     ("x" * (1 << 20), "data", "too large"),
     ("{beacons}", "data", "not valid JSON"),

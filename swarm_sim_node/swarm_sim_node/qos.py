@@ -1,6 +1,14 @@
-"""QoS event handling for nodes with a topic per robot.
+"""QoS profiles and event handling shared by the nodes.
 
-rclpy gives every publisher and subscription two default event handlers (incompatible
+Commands: :data:`COMMAND_QOS` (reliable, keep-all) is the profile of ``/swarm/command``,
+``/swarm/beacons`` and ``/swarm/command_status`` on the behaviours node's side and in the
+project's clients: no queued command is overwritten by the next one in a burst, and a
+full reader history makes the writer wait instead of dropping. :func:`take_queued` lets a
+callback handle every message already queued on its subscription, in order, instead of
+one per executor spin (a spin costs tens of milliseconds in a node with hundreds of
+entities).
+
+Events: rclpy gives every publisher and subscription two default event handlers (incompatible
 QoS, incompatible type), and the executor rebuilds its wait set from all of them every
 spin: with 100 robots and five topics each that is over a thousand entities and tens of
 milliseconds per spin. The per-robot topics of one kind all meet the same peers, so only
@@ -9,7 +17,26 @@ the others get none.
 """
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+"""Reliable, keep-all: the command, beacon and command-status topics (depth is unused with keep-all)."""
+TAKE_LIMIT = 1000
+"""Most queued messages :func:`take_queued` returns at once (so a flood cannot starve the node's timers)."""
+
+
+def take_queued(subscription, limit: int = TAKE_LIMIT) -> Iterator:
+    """Take the messages already waiting on ``subscription`` (oldest first, at most ``limit``)."""
+    for _ in range(limit):
+        with subscription.handle:
+            taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        if taken is None:
+            return
+        yield taken[0]
 
 
 def publisher_events(i: int) -> PublisherEventCallbacks:
