@@ -135,10 +135,15 @@ def stop(proc: subprocess.Popen, sig: int, timeout: float = 20.0) -> int:
 
 
 def make_bag(path: Path, *, n_robots: int = 2, mission: str = "foraging", steps: int = 30, dt: float = 0.1,
-             skip_topics: tuple[str, ...] = (), chunk_size: int = 4096, close: bool = True):
+             skip_topics: tuple[str, ...] = (), chunk_size: int = 4096, close: bool = True,
+             clock_at: dict[int, float] | None = None, stamp_lag: dict[int, float] | None = None,
+             skip_steps: range | tuple = ()):
     """Write a small bag of real serialized interface messages (no ROS graph needed); returns the writer.
 
     Robot i sits at x = 0.4 i, moving with v = 0.01 * step; rewards are 1 per control step.
+    Faults: ``clock_at`` {step: /clock value s} (a second simulator's clock), ``stamp_lag``
+    {step: s} poses and odometry stamped that much before they are logged, ``skip_steps``
+    steps of which nothing is recorded.
     """
     from geometry_msgs.msg import PoseStamped, Twist
     from nav_msgs.msg import Odometry
@@ -164,19 +169,26 @@ def make_bag(path: Path, *, n_robots: int = 2, mission: str = "foraging", steps:
             writer.write(topic, serialize_message(msg), ns)
 
     put(T.SESSION, String(data=session.to_json()), 0)
+    from builtin_interfaces.msg import Time
+
+    def time_msg(t_ns: int) -> Time:
+        return Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9)
+
     for k in range(steps + 1):
+        if k in skip_steps:
+            continue
         ns = int(round(k * dt * 1e9))
-        clock = Clock()
-        clock.clock.sec, clock.clock.nanosec = ns // 10**9, ns % 10**9
+        clock = Clock(clock=time_msg(int(round((clock_at or {}).get(k, k * dt) * 1e9))))
         put(T.CLOCK, clock, ns)
+        stamp = time_msg(ns - int(round((stamp_lag or {}).get(k, 0.0) * 1e9)))
         for i in range(n_robots):
             odom = Odometry()
-            odom.header.stamp = clock.clock
+            odom.header.stamp = stamp
             odom.pose.pose.position.x = 0.4 * i
             odom.twist.twist.linear.x = 0.01 * k
             put(T.robot_topic(i, "odom"), odom, ns)
             pose = PoseStamped()
-            pose.header.stamp = clock.clock
+            pose.header.stamp = stamp
             pose.pose.position.x = 0.4 * i
             put(T.robot_topic(i, "pose"), pose, ns)
             twist = Twist()

@@ -165,6 +165,26 @@ def test_recover_rewrites_a_corrupt_metadata_yaml_beside_an_intact_mcap(tmp_path
     assert (tmp_path / "b" / "metadata.yaml.damaged").read_text().startswith("rosbag2_bagfile_information: [")
 
 
+def test_bag_info_reports_clock_jumps_skips_gaps_and_late_messages_as_problems(tmp_path, capsys):
+    make_bag(tmp_path / "ok", steps=60)
+    assert bag_info(tmp_path / "ok").problems == []
+    make_bag(tmp_path / "jump", steps=60, clock_at={k: 300.0 + 0.1 * k for k in range(20, 25)})
+    problems = bag_info(tmp_path / "jump").problems
+    assert any("/clock skipped ahead" in p and "to 302.00 s" in p for p in problems), problems
+    assert any("/clock went back 1 time(s), first from 302.40 s to 2.50 s" in p and "second simulator" in p
+               for p in problems), problems
+    make_bag(tmp_path / "gap", steps=60, skip_steps=range(20, 40))
+    problems = bag_info(tmp_path / "gap").problems
+    assert any(p.startswith("gap of 2.10 s in /clock after 1.90 s") for p in problems), problems
+    assert any("/clock skipped ahead 1 time(s), first from 1.90 s to 4.00 s" in p for p in problems), problems
+    make_bag(tmp_path / "late", n_robots=2, steps=60, stamp_lag={30: 1.5, 31: 0.5})
+    problems = bag_info(tmp_path / "late").problems
+    assert len(problems) == 1 and problems[0].startswith(
+        "4 of 244 stamped messages recorded more than 1 s from their header stamps (worst +1.50 s on /"), problems
+    code, _, err = run_cli(capsys, "bag", "info", tmp_path / "late")
+    assert code == 2 and "recorded more than 1 s from their header stamps" in err
+
+
 def test_bag_missing_required_topics_is_refused(tmp_path, capsys):
     make_bag(tmp_path / "m", skip_topics=("/robot_1/odom", "/vicon/robot_1/robot_1"))
     code, out, err = run_cli(capsys, "bag", "info", tmp_path / "m")

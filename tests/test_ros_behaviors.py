@@ -164,8 +164,8 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
         ("\u0000\ufffd", "data: not valid JSON"),
     ]
     fresh_start(probe)
-    commands = probe.publisher("/swarm/command", String)
-    beacons = probe.publisher("/swarm/beacons", String)
+    commands = probe.publisher("/swarm/command", String, qos=COMMAND_QOS)
+    beacons = probe.publisher("/swarm/beacons", String, qos=COMMAND_QOS)
     probe.clear("/swarm/command_status")
     for text, _ in bad_commands:
         commands.publish(String(data=text))
