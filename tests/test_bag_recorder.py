@@ -174,11 +174,11 @@ def test_signal_closes_the_bag_with_every_message(tmp_path, guard, sig):
     assert odom == every
 
 
-def test_recorder_without_a_session_exits_2_and_writes_nothing(tmp_path):
+def test_recorder_without_a_session_exits_3_nobody_answered_and_writes_nothing(tmp_path):
     bag_dir = tmp_path / "never"
     result = subprocess.run([sys.executable, "-m", "swarmgail.cli", "record", "--out", str(bag_dir),
                              "--session-timeout", "1"], capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2
+    assert result.returncode == 3
     assert result.stderr.strip().splitlines()[-1].startswith("error: no session")
     assert "Traceback" not in result.stderr
     assert not bag_dir.exists()
@@ -195,6 +195,6 @@ def test_recorder_refuses_a_system_running_another_mission(tmp_path, guard):
                                 capture_output=True, text=True, timeout=60)
     finally:
         stop(pub, signal.SIGINT)
-    assert result.returncode == 2, result.stderr
+    assert result.returncode == 1, result.stderr
     assert "mission is 'foraging', not 'aggregation'" in result.stderr.strip().splitlines()[-1]
     assert not bag_dir.exists()

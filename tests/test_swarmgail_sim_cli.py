@@ -9,7 +9,7 @@ from rclpy.parameter import parameter_dict_from_yaml_file
 from swarmgail import cli
 from swarmgail.node_params import ConfigError, node_parameters, read_params_file, write_params_file
 from swarmgail.ros2_cli import ros2_pub_line
-from swarmgail.ros_env import DEFAULT_DOMAIN_ID, apply_ros_defaults
+from swarmgail.ros_env import DEFAULT_DOMAIN_ID, LOCALHOST_PROFILE, apply_ros_defaults, localhost_profile_path
 
 DESIGN_LINE = ("ros2 topic pub --once /swarm/command std_msgs/msg/String "
                "\"{data: '{\\\"behavior\\\": \\\"come\\\", \\\"robots\\\": [0, 2], \\\"target\\\": [1.0, -0.5]}'}\"")
@@ -106,8 +106,13 @@ def test_the_shipped_parameter_files_are_valid():
 
 
 def test_ros_defaults_keep_the_users_settings():
-    assert apply_ros_defaults({}) == {"ROS_DOMAIN_ID": DEFAULT_DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = apply_ros_defaults({})
+    assert env == {"ROS_DOMAIN_ID": DEFAULT_DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                   "FASTDDS_DEFAULT_PROFILES_FILE": str(localhost_profile_path())}
+    assert localhost_profile_path().read_text() == LOCALHOST_PROFILE
     mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
+    assert apply_ros_defaults(dict(mine)) == mine
+    mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTDDS_DEFAULT_PROFILES_FILE": "/p.xml"}
     assert apply_ros_defaults(dict(mine)) == mine
 
 

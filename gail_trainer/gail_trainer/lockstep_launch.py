@@ -1,5 +1,11 @@
 """Start local lock-step simulator nodes as child processes (for ``--launch-sim-nodes``, tests, benchmarks).
 
+Before it starts them, :func:`lockstep_nodes` refuses a domain where a node of one of
+their names already runs (a second trainer's nodes: both trainers' requests and replies
+would mix) with :class:`swarm_sim_node.domain.DomainBusy`, and reclaims the shared memory
+of dead DDS processes. The children die with the trainer, however it dies
+(:func:`swarm_sim_node.processes.die_with_parent`).
+
 On other hosts, start them by hand with the same parameters::
 
     python -m swarm_sim_node.lockstep_node --ros-args -r __node:=lockstep_0 \\
@@ -14,6 +20,9 @@ import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from swarm_sim_node.domain import refuse_busy_domain
+from swarm_sim_node.processes import die_with_parent, reclaim_stale_segments
+
 
 def lockstep_command(name: str, *, envs: int, robots: int, arena_file: str | Path, physics_dt: float = 0.1,
                      control_period: float = 1.0) -> list[str]:
@@ -26,14 +35,25 @@ def lockstep_command(name: str, *, envs: int, robots: int, arena_file: str | Pat
 
 @contextlib.contextmanager
 def lockstep_nodes(shards: Sequence[int], *, robots: int, arena_file: str | Path, physics_dt: float = 0.1,
-                   control_period: float = 1.0, prefix: str = "lockstep") -> Iterator[list[str]]:
-    """Run one lock-step node per entry of ``shards`` (its env count); yields their names; stops them after."""
+                   control_period: float = 1.0, prefix: str = "lockstep",
+                   check_domain: bool = True) -> Iterator[list[str]]:
+    """Run one lock-step node per entry of ``shards`` (its env count); yields their names; stops them after.
+
+    Raises :class:`~swarm_sim_node.domain.DomainBusy` (``check_domain``) when nodes of these
+    names already run in the ROS domain.
+    """
     names = [f"{prefix}_{k}" for k in range(len(shards))]
+    if check_domain:
+        refuse_busy_domain(starting=f"this trainer's lock-step node(s) {', '.join(names)}", clock=False,
+                           info_topics=[f"/{n}/info" for n in names],
+                           request_topics=[f"/{n}/request" for n in names])
+    reclaim_stale_segments()
     procs = []
     try:
         for name, envs in zip(names, shards):
             procs.append(subprocess.Popen(lockstep_command(name, envs=envs, robots=robots, arena_file=arena_file,
-                                                           physics_dt=physics_dt, control_period=control_period)))
+                                                           physics_dt=physics_dt, control_period=control_period),
+                                          preexec_fn=die_with_parent))
         yield names
     finally:
         for p in procs:

@@ -9,9 +9,14 @@ interface topic in this process (:class:`~swarm_bags.recorder_node.BagRecorder`)
 The timeline (in simulated time, so that the recording is the script's episode) is
 described in :mod:`swarm_bags.demo_recording`.
 
-The simulator runs ``--rate-factor`` times faster than real time (default 4).
+The simulator runs ``--rate-factor`` times faster than real time (default 4). Before
+it starts its nodes it listens to the ROS domain for a few seconds and refuses to run
+where another simulator or swarm already runs (its services and clock would be this
+run's: :func:`swarm_sim_node.domain.refuse_busy_domain`). While it runs it prints the
+episode time, messages and bytes written every ``--progress-period`` seconds.
 Exit status 0 on a complete bag, 2 on bad arguments, 1 when the system fails
-(a node dies, a step times out, an event is rejected, Ctrl-C).
+(a busy domain, a node dies, a step times out, an event is rejected, the bag has
+problems, Ctrl-C).
 """
 from __future__ import annotations
 
@@ -41,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scan", action="store_true", help="also record /robot_i/scan (large)")
     parser.add_argument("--timeout", type=float, default=90.0, help="wall seconds allowed for any one step")
     parser.add_argument("--log-dir", type=Path, default=None, help="keep the node logs here (default: temporary)")
+    parser.add_argument("--progress-period", type=float, default=5.0,
+                        help="wall seconds between progress lines (default 5)")
 
 
 def prepare(args: argparse.Namespace):
@@ -57,6 +64,8 @@ def prepare(args: argparse.Namespace):
         raise ValueError(f"--seed must be in [0, 2**31), got {args.seed}")
     if not (args.rate_factor >= 0 and args.rate_factor < float("inf")):
         raise ValueError(f"--rate-factor must be a finite number >= 0, got {args.rate_factor}")
+    if not args.progress_period > 0:
+        raise ValueError(f"--progress-period must be positive, got {args.progress_period}")
     script = demo_script(args.mission, n_robots=args.robots)
     duration = script.duration if args.duration is None else args.duration
     arena_path = (ARENA_DIR / f"{args.mission}.json").resolve()
@@ -79,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
     from swarm_behaviors.commands import CommandError
     from swarmgail.node_params import ConfigError, write_params_file
     from swarmgail.orchestrator import Supervisor, install_stop_handlers, restore_handlers
-    from swarmgail.ros_env import describe
+    from swarm_sim_node.domain import DomainBusy, refuse_busy_domain
+    from swarmgail.ros_env import EXPORTED, apply_ros_defaults, describe
     from swarmgail.sim_cmd import NODES
     from swarm_bags.demo_recording import DemoError, record_demo
 
@@ -88,10 +98,15 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ConfigError, BagError, CommandError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    env = dict(os.environ)
-    env.setdefault("ROS_DOMAIN_ID", str(43 + os.getpid() % 57))
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    env = apply_ros_defaults(dict(os.environ), domain_id=str(43 + os.getpid() % 57))
+    os.environ.update({k: env[k] for k in EXPORTED if k in env})
+    print(f"swarmgail demo: checking that ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} is free ...", flush=True)
+    try:
+        refuse_busy_domain(starting="swarmgail demo", services=[f"/{n.name}/{s}" for n, s in zip(
+            NODES, ("pause", "reset", "reset"))])
+    except DomainBusy as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     own_log_dir = args.log_dir is None
     log_dir = Path(tempfile.mkdtemp(prefix="swarmgail-demo-")) if own_log_dir else args.log_dir
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -106,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
         info = record_demo(out=args.out, mission=args.mission, n_robots=args.robots, seed=args.seed, script=script,
                            arena=arena, params=params, duration=duration, rate_factor=args.rate_factor,
                            timeout=args.timeout, scan=args.scan, node_exited=supervisor.exited,
-                           stop_request=stop_request)
+                           stop_request=stop_request, progress_period=args.progress_period,
+                           progress=lambda text: print(f"swarmgail demo: {text}", flush=True))
     except (DemoError, BagError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         print(f"swarmgail demo: node logs kept in {log_dir}", file=sys.stderr)

@@ -4,11 +4,13 @@ Each node runs as ``python -m <module> --ros-args --params-file <file>`` in its 
 process group, so a Ctrl-C in the terminal reaches only the orchestrator, which then
 stops the children in order: SIGINT (rclpy shuts down cleanly), then SIGTERM, then
 SIGKILL after the grace periods. On Linux the children also get SIGTERM if the
-orchestrator itself dies. Each node's stdout and stderr go to ``<log_dir>/<name>.log``.
+orchestrator itself dies (:func:`swarm_sim_node.processes.die_with_parent`). Each node's
+stdout and stderr go to ``<log_dir>/<name>.log``. Before the first node starts, the
+shared-memory segments of dead FastDDS processes are reclaimed
+(:func:`swarm_sim_node.processes.reclaim_stale_segments`).
 """
 from __future__ import annotations
 
-import ctypes
 import signal
 import subprocess
 import sys
@@ -17,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-PR_SET_PDEATHSIG = 1
+from swarm_sim_node.processes import die_with_parent, reclaim_stale_segments
 
 
 @dataclass(frozen=True)
@@ -26,14 +28,6 @@ class NodeSpec:
 
     name: str
     module: str
-
-
-def _die_with_parent() -> None:
-    """In the child, before exec: receive SIGTERM when the parent exits (Linux; elsewhere a no-op)."""
-    try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):
-        pass
 
 
 def describe_exit(code: int) -> str:
@@ -56,7 +50,7 @@ class NodeProcess:
         self._log = open(self.log_path, "wb")
         cmd = [sys.executable, "-u", "-m", spec.module, "--ros-args", "--params-file", str(params_file), *extra_args]
         self.popen = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
-                                      env=dict(env), start_new_session=True, preexec_fn=_die_with_parent)
+                                      env=dict(env), start_new_session=True, preexec_fn=die_with_parent)
 
     @property
     def name(self) -> str:
@@ -91,9 +85,12 @@ class Supervisor:
         self.log_dir = log_dir
         self.env = env
         self.processes: list[NodeProcess] = []
+        self.reclaimed: list[Path] = []
+        """Files of dead FastDDS processes removed from /dev/shm at :meth:`start`."""
 
     def start(self) -> None:
-        """Start every node (in the given order)."""
+        """Reclaim stale FastDDS shared memory, then start every node (in the given order)."""
+        self.reclaimed = reclaim_stale_segments()
         for spec in self.specs:
             self.processes.append(NodeProcess(spec, params_file=self.params_file, log_dir=self.log_dir, env=self.env))
 

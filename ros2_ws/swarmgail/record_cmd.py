@@ -4,6 +4,12 @@ The session (mission, arena, robots, control period, seed) comes from the latche
 ``/swarm/session`` topic that ``swarmgail sim`` publishes; ``--mission`` (with
 ``--arena``, ``--seed``, ``--robots``) describes a system that does not publish it
 and also makes the recorder refuse a running system of another mission.
+
+Prints its progress (seconds of the bag's clock, messages, bytes written) every
+``--progress-period`` seconds. Exit status: 0 a closed bag, 2 bad arguments, 3 nobody
+answered (no ``/swarm/session`` and no ``--mission``), 1 when the recording fails
+otherwise (another mission, a second system in the ROS domain: the bag is then closed
+with what came before).
 """
 from __future__ import annotations
 
@@ -11,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from swarm_behaviors.command_client import EXIT_NO_ANSWER
 from swarm_sim_node.workspace import ARENA_DIR
 from swarm_bags.errors import BagError
 from swarm_bags.session import Session, read_arena_file
@@ -34,6 +41,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="time base: sim (/clock), wall, or auto (sim when /clock is published)")
     parser.add_argument("--session-timeout", type=float, default=5.0,
                         help="seconds to wait for /swarm/session (default 5)")
+    parser.add_argument("--progress-period", type=float, default=5.0,
+                        help="wall seconds between progress lines (default 5)")
 
 
 def fallback_session(args: argparse.Namespace) -> Session | None:
@@ -61,20 +70,30 @@ def run(args: argparse.Namespace) -> int:
             raise BagError(f"--duration must be positive, got {args.duration}")
         if args.robots is not None and args.robots < 1:
             raise BagError(f"--robots must be >= 1, got {args.robots}")
+        if not args.progress_period > 0:
+            raise BagError(f"--progress-period must be positive, got {args.progress_period}")
         fallback = fallback_session(args)
+    except BagError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    recorder = None
+    try:
         rclpy.init()
         try:
             recorder = BagRecorder(out=args.out, fallback_session=fallback, expect_mission=args.mission,
                                    clock=args.clock, duration=args.duration, scan=args.scan, n_robots=args.robots,
                                    session_timeout=args.session_timeout)
             print(f"waiting for the session and topics; recording into {args.out} (Ctrl-C stops)", flush=True)
-            info = spin_recorder(recorder)
+            info = spin_recorder(recorder, progress=lambda text: print(f"recording: {text}", flush=True),
+                                 progress_period=args.progress_period)
             recorder.destroy_node()
         finally:
             rclpy.try_shutdown()
     except BagError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        if recorder is None:
+            return 2
+        return EXIT_NO_ANSWER if recorder.nobody_answered else 1
     seconds = info["duration"]["nanoseconds"] * 1e-9
     skipped = f"; not recorded: {', '.join(sorted(recorder.skipped))}" if recorder.skipped else ""
     print(f"wrote {args.out}: {info['message_count']} messages over {seconds:.1f} s{skipped}")

@@ -10,14 +10,16 @@ wall seconds. Exits 0 after a clean stop, 1 naming the node if one exits on its 
 or does not stop cleanly, 2 on bad arguments.
 
 Unless set by the user, ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST are
-set (:mod:`swarmgail.ros_env`) for the nodes and for this process.
+set (:mod:`swarmgail.ros_env`) for the nodes and for this process, with a FastDDS
+profile that keeps the traffic on loopback and shared memory. Stale FastDDS shared
+memory of dead processes is reclaimed before the nodes start, and the node logs are
+kept (the directory is printed at start and at the end).
 """
 from __future__ import annotations
 
 import argparse
 import math
 import os
-import shutil
 import sys
 import tempfile
 import time
@@ -26,7 +28,7 @@ from pathlib import Path
 from swarm_sim_node.workspace import ARENA_DIR, CONFIG_DIR, MISSION_DIR
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers
-from swarmgail.ros_env import apply_ros_defaults, describe
+from swarmgail.ros_env import EXPORTED, apply_ros_defaults, describe
 
 NODES = (
     NodeSpec("swarm_sim", "swarm_sim_node.node"),
@@ -49,7 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stop cleanly after this many wall seconds (default: run until Ctrl-C)")
     parser.add_argument("--status-period", type=float, default=1.0, help="wall seconds between status lines")
     parser.add_argument("--log-dir", type=Path, default=None,
-                        help="directory for the node logs (default: a fresh temporary directory)")
+                        help="directory for the node logs, kept after the run (default: a fresh temporary directory)")
 
 
 def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
@@ -106,9 +108,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     env = apply_ros_defaults(dict(os.environ))
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
-    own_log_dir = args.log_dir is None
-    log_dir = Path(tempfile.mkdtemp(prefix="swarmgail-sim-")) if own_log_dir else args.log_dir
+    os.environ.update({k: env[k] for k in EXPORTED if k in env})
+    log_dir = Path(tempfile.mkdtemp(prefix="swarmgail-sim-")) if args.log_dir is None else args.log_dir
     log_dir.mkdir(parents=True, exist_ok=True)
     params_file = write_params_file(params, log_dir / "params.yaml")
     supervisor = Supervisor(NODES, params_file=params_file, log_dir=log_dir, env=env)
@@ -119,6 +120,9 @@ def run(args: argparse.Namespace) -> int:
         supervisor.start()
         print(f"swarmgail sim: mission {mission}, {args.robots} robots, seed {args.seed}, "
               f"rate factor {args.rate_factor or 'unbounded'}; {describe(env)}", flush=True)
+        if supervisor.reclaimed:
+            print(f"swarmgail sim: removed {len(supervisor.reclaimed)} files of dead DDS processes from /dev/shm",
+                  flush=True)
         for proc in supervisor.processes:
             print(f"swarmgail sim: started {proc.name} (pid {proc.pid})", flush=True)
         print(f"swarmgail sim: node logs and parameters in {log_dir}", flush=True)
@@ -134,10 +138,10 @@ def run(args: argparse.Namespace) -> int:
     for name in unclean:
         print(f"swarmgail sim: node {name} did not stop cleanly ({describe_exit(codes[name])})", file=sys.stderr)
     if failed is None and not unclean and not taken:
+        print(f"swarmgail sim: node logs kept in {log_dir}", flush=True)
         print("swarmgail sim: stopped cleanly", flush=True)
-        if own_log_dir:
-            shutil.rmtree(log_dir, ignore_errors=True)
         return 0
+    print(f"swarmgail sim: node logs kept in {log_dir}", file=sys.stderr, flush=True)
     return 1
 
 

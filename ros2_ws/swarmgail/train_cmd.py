@@ -40,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from gail_trainer.lockstep_launch import lockstep_nodes
     from gail_trainer.swarm_task import default_arena_path
     from gail_trainer.train import train
+    from swarm_sim_node.domain import DomainBusy
 
     try:
         cfg = config_from_args(args)
@@ -56,9 +57,13 @@ def run(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         if launch:
             shards = [cfg.envs // launch + (k < cfg.envs % launch) for k in range(launch)]
-            names = stack.enter_context(lockstep_nodes(
-                shards, robots=cfg.robots, arena_file=cfg.arena or default_arena_path(cfg.mission),
-                physics_dt=cfg.physics_dt, control_period=cfg.control_period))
+            try:
+                names = stack.enter_context(lockstep_nodes(
+                    shards, robots=cfg.robots, arena_file=cfg.arena or default_arena_path(cfg.mission),
+                    physics_dt=cfg.physics_dt, control_period=cfg.control_period))
+            except DomainBusy as exc:
+                print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
+                return 1
             cfg.sim_nodes = tuple(names)
         try:
             policy = train(cfg, overwrite=args.overwrite, progress=not args.no_progress)

@@ -22,7 +22,8 @@ Timeline, in simulated time, so that the recording is the script's episode:
    physics step the in-process ``rollout_script`` applies it to. Before each later
    event the simulator slows down to ``SLOW_RATE`` so the pause lands on that step.
 4. At ``t0 + duration`` the simulator is paused, the last messages are collected
-   and the bag is closed.
+   and the bag is closed. A bag with problems (:func:`swarm_bags.info.bag_info`) fails
+   the demonstration.
 """
 from __future__ import annotations
 
@@ -43,12 +44,11 @@ class DemoError(RuntimeError):
     """The demonstration could not be recorded; the message says which step failed."""
 
 
-
-
 def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, arena: dict, params: dict,
                 duration: float, rate_factor: float, timeout: float, scan: bool = False,
                 node_exited: Callable[[], object | None] = lambda: None,
-                stop_request: list | None = None) -> str:
+                stop_request: list | None = None, progress: Callable[[str], None] | None = None,
+                progress_period: float = 5.0) -> str:
     """Play ``script`` on the running nodes and record it into the bag ``out``; a one-line summary.
 
     Args:
@@ -58,18 +58,19 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
         timeout: wall seconds allowed for any one step.
         node_exited: returns a dead node (with ``name`` and ``log_tail()``) or None;
         stop_request: a list that becomes non-empty when the user asks to stop.
-    Raises :class:`DemoError` naming the step that failed.
+        progress: called every ``progress_period`` wall seconds with the episode time and
+            what the recorder has written.
+    Raises :class:`DemoError` naming the step that failed, or the problems of the bag written.
     """
     stop_request = [] if stop_request is None else stop_request
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from .rollout import rollout_script
     from swarm_sim_node.arena import parse_arena
     from .info import bag_info
     from .rollout import rollout_script
-    from .recorder_node import BagRecorder, spin_recorder
+    from .recorder_node import BagRecorder, ProgressTicker, spin_recorder
     from .session import EPISODE_START_KEY, Session
     from .script_player_node import ScriptPlayer
 
@@ -85,9 +86,19 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
         executor.add_node(player)
         executor.add_node(recorder)
 
+        ticker = ProgressTicker(progress, progress_period)
+        episode_start: list[int] = []
+
+        def state(what: str) -> str:
+            if not episode_start or player.clock_ns is None:
+                return what
+            elapsed = max(player.clock_ns - episode_start[0], 0) * 1e-9
+            return f"episode {elapsed:.1f} / {duration:g} s; {recorder.progress()}"
+
         def spin_until(done, what: str, timeout: float = timeout) -> None:
             deadline = time.monotonic() + timeout
             while not done():
+                ticker.tick(lambda: state(what))
                 if stop_request:
                     raise DemoError("interrupted; the demonstration was not recorded completely")
                 dead = node_exited()
@@ -144,6 +155,7 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
                           extra={EPISODE_START_KEY: t0 * 1e-9, "script": script.to_dict(),
                                  "rate_factor": rate_factor})
         recorder.provide_session(session)
+        episode_start.append(t0)
         spin_until(recorder.ready, "starting the recording")
 
         groups: dict[float, list] = {}
@@ -169,7 +181,9 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
     summary = bag_info(out, mission=mission)
     reference = rollout_script(script, arena=parse_arena(arena), n_envs=1, n_robots=n_robots, seeds=seed,
                                duration=duration, control_period=cp, physics_dt=dt)
-    problems = f"; problems: {'; '.join(summary.problems)}" if summary.problems else ""
-    return (f"wrote {out}: {info['message_count']} messages, episode {duration:g} s, return "
+    text = (f"wrote {out}: {info['message_count']} messages, episode {duration:g} s, return "
             f"{summary.return_:.4g} (in-process replay of the script with seed {seed}: "
-            f"{float(reference.returns[0]):.4g}){problems}")
+            f"{float(reference.returns[0]):.4g})")
+    if summary.problems:
+        raise DemoError(f"{text}, but the bag has problems: {'; '.join(summary.problems)}")
+    return text

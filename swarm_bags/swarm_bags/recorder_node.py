@@ -12,6 +12,10 @@ Time base (the session's ``clock``): "sim" stamps every message with the latest
 does); "wall" with the time it was received (Unix ns). "auto" picks sim when a
 ``/clock`` message arrives before the session is settled, wall otherwise.
 
+A second system in the domain stops the recording with :attr:`BagRecorder.error` (the bag
+is closed with what came before): ``/clock`` stepping back, or ``/swarm/session`` from two
+orchestrators (:mod:`swarm_sim_node.domain`).
+
 Start-up: the recording starts once the session is known, either given (``session``)
 or received on the latched ``/swarm/session`` (then ``fallback_session`` is used if
 nothing arrives within ``session_timeout`` seconds of wall time). Messages received
@@ -22,6 +26,7 @@ recorder that never starts leaves nothing behind.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +37,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
+from swarm_sim_node.domain import ClockWatch, describe_owner, session_owner
 from swarm_sim_node.qos import subscription_events
 
 from . import topics as T
@@ -120,6 +126,8 @@ class BagRecorder(Node):
         self.session: Session | None = None
         self.writer: BagWriter | None = None
         self.error: str | None = None
+        self.nobody_answered = False
+        """Whether it failed because nothing published a session (no system to record)."""
         self.finished = False
         self.dropped = 0
         """Messages dropped because the start-up buffer was full."""
@@ -133,6 +141,9 @@ class BagRecorder(Node):
         self._topic_info: dict[str, tuple[str, list[dict[str, Any]]]] = {}
         self._buffer: list[tuple[str, bytes, int | None, int, int]] = []
         """Messages before the start: topic, data, sim time, received and source wall time (ns)."""
+        self._clock = ClockWatch()
+        self._owners: dict[tuple, dict] = {}
+        """Orchestrator identities seen on /swarm/session, by (host, pid)."""
         self._sim_now: int | None = None
         self._first_sim: int | None = None
         self._start_ns: int | None = None
@@ -141,10 +152,9 @@ class BagRecorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(discovery_period, self._discover, clock=steady)
         self._flush_timer = self.create_timer(min(0.1, flush_period / 2), self._tick, clock=steady)
+        self._session_sub = self.create_subscription(String, T.SESSION, self._on_session, SESSION_QOS)
         if session is not None:
             self._set_session(session)
-        else:
-            self._session_sub = self.create_subscription(String, T.SESSION, self._on_session, SESSION_QOS)
         self._discover()
 
     # ------------------------------------------------------------- session
@@ -163,6 +173,13 @@ class BagRecorder(Node):
             self._set_session(session)
 
     def _on_session(self, msg: String) -> None:
+        who = session_owner(msg.data)
+        if who is not None:
+            self._owners[(who["host"], who["pid"])] = who
+            if len(self._owners) > 1:
+                self._fail(f"two systems publish {T.SESSION} in this ROS domain "
+                           f"({', '.join(describe_owner(o) for o in self._owners.values())}); their topics mix")
+                return
         if self.session is not None:
             return
         try:
@@ -170,8 +187,10 @@ class BagRecorder(Node):
         except BagError as exc:
             self._fail(f"/swarm/session is invalid: {exc}")
 
-    def _fail(self, message: str) -> None:
-        self.error = message
+    def _fail(self, message: str, *, nobody: bool = False) -> None:
+        if self.error is None:
+            self.error = message
+            self.nobody_answered = nobody
         self.finished = True
 
     # ----------------------------------------------------------- discovery
@@ -237,6 +256,9 @@ class BagRecorder(Node):
         if topic == T.CLOCK:
             msg = deserialize_message(data, ClockMsg)
             now = msg.clock.sec * 10**9 + msg.clock.nanosec
+            self._clock.update(now * 1e-9)
+            if self._clock.jump is not None and not self.finished:
+                self._fail(f"{self._clock.describe_jump()} in this ROS domain; stopped recording")
             if self._sim_now is None:
                 self._first_sim = now
             self._sim_now = now if self._sim_now is None else max(self._sim_now, now)
@@ -281,7 +303,7 @@ class BagRecorder(Node):
                 return
             if self.fallback_session is None:
                 self._fail(f"no session: nothing published {T.SESSION} within the timeout; pass --mission "
-                           "(and --arena, --seed) to record a system that does not publish it")
+                           "(and --arena, --seed) to record a system that does not publish it", nobody=True)
                 return
             self._set_session(self.fallback_session)
             if self.error:
@@ -331,6 +353,16 @@ class BagRecorder(Node):
     def started(self) -> bool:
         return self.writer is not None
 
+    def progress(self) -> str:
+        """``12.3 s, 4567 messages, 1.23 MB`` recorded so far (seconds of the bag's clock), or what it waits for."""
+        from .info import format_size
+
+        if self.writer is None:
+            return "waiting for " + ("the session" if self.session is None else "the first /clock")
+        now = self._sim_now if self.session.clock == "sim" else time.time_ns()
+        seconds = max((now or self._start_ns) - self._start_ns, 0) * 1e-9
+        return f"{seconds:.1f} s, {self.writer.message_count} messages, {format_size(self.writer.size)}"
+
     def close(self) -> dict[str, Any] | None:
         """Close the bag (summary, index, metadata.yaml); returns its metadata, None if it never started."""
         if self.writer is None:
@@ -338,13 +370,28 @@ class BagRecorder(Node):
         return self.writer.close()
 
 
-def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3) -> dict[str, Any]:
+class ProgressTicker:
+    """Calls ``report(text())`` at most once every ``period`` wall seconds (never without ``report``)."""
+
+    def __init__(self, report: Callable[[str], None] | None, period: float):
+        self.report, self.period = report, period
+        self.next = time.monotonic() + period
+
+    def tick(self, text: Callable[[], str]) -> None:
+        if self.report is not None and time.monotonic() >= self.next:
+            self.next = time.monotonic() + self.period
+            self.report(text())
+
+
+def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
+                  progress=None, progress_period: float = 5.0) -> dict[str, Any]:
     """Spin until the recorder finishes or a signal stops it, close the bag and return its metadata.
 
     SIGINT and SIGTERM (rclpy's handlers) end the spin; the bag is then closed with its
     summary and metadata.yaml while further signals are blocked. After ``duration`` the
-    node spins ``grace`` more seconds so messages in flight are kept. Raises
-    :class:`BagError` when the recorder failed or was stopped before it started.
+    node spins ``grace`` more seconds so messages in flight are kept. ``progress(text)``
+    is called every ``progress_period`` wall seconds with :meth:`BagRecorder.progress`.
+    Raises :class:`BagError` when the recorder failed or was stopped before it started.
     """
     import signal
 
@@ -355,9 +402,11 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3) -
     if own:
         executor.add_node(recorder)
     info = None
+    ticker = ProgressTicker(progress, progress_period)
     try:
         while not recorder.finished:
             executor.spin_once(timeout_sec=0.1)
+            ticker.tick(recorder.progress)
         end = time.monotonic() + grace
         while recorder.started and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)

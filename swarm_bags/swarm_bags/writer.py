@@ -147,6 +147,11 @@ class BagWriter:
     def message_count(self) -> int:
         return sum(t.count for t in self.topics.values())
 
+    @property
+    def size(self) -> int:
+        """Bytes handed to the file so far (the open chunk not included)."""
+        return self._file.tell()
+
     def maybe_flush(self) -> bool:
         """Flush if messages have waited ``flush_period`` seconds; returns whether it flushed."""
         if self._unflushed and time.monotonic() - self._last_flush >= self.flush_period:

@@ -1,0 +1,86 @@
+"""Localhost is private: with the default LOCALHOST range, a participant on the host's external address
+(with this host as its static peer) does not discover the nodes the orchestrator starts.
+
+A control node in the test process, started without the orchestrator's profile, shows that the
+outsider does discover what listens on every interface (as every node did before the profile).
+"""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from swarm_sim_node.spin import BackgroundNode
+from ros_system import BEHAVIORS, running_nodes
+
+pytestmark = pytest.mark.ros
+
+OUTSIDER = textwrap.dedent("""
+    import json, sys, time
+    import rclpy
+    rclpy.init()
+    node = rclpy.create_node("outsider")
+    wanted, deadline, grace = sys.argv[1], time.monotonic() + float(sys.argv[2]), float(sys.argv[3])
+    seen, found_at = set(), None
+    while time.monotonic() < deadline and (found_at is None or time.monotonic() < found_at + grace):
+        rclpy.spin_once(node, timeout_sec=0.1)
+        seen |= set(node.get_node_names())
+        if found_at is None and wanted in seen:
+            found_at = time.monotonic()
+    print(json.dumps(sorted(seen)))
+""")
+
+OUTSIDER_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+<dds xmlns="http://www.eprosima.com"><profiles>
+  <transport_descriptors><transport_descriptor>
+    <transport_id>external_only</transport_id><type>UDPv4</type>
+    <interfaceWhiteList><address>{address}</address></interfaceWhiteList>
+  </transport_descriptor></transport_descriptors>
+  <participant profile_name="outsider" is_default_profile="true"><rtps>
+    <userTransports><transport_id>external_only</transport_id></userTransports>
+    <useBuiltinTransports>false</useBuiltinTransports>
+  </rtps></participant>
+</profiles></dds>
+"""
+
+
+def external_address() -> str | None:
+    """This host's IPv4 address on its default route, None without one (no packet is sent)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("192.0.2.123", 9))
+            address = s.getsockname()[0]
+        except OSError:
+            return None
+    return None if address.startswith("127.") or address == "0.0.0.0" else address
+
+
+def test_a_participant_on_the_external_address_does_not_discover_the_nodes(tmp_path):
+    address = external_address()
+    if address is None:
+        pytest.skip("this machine has no non-loopback IPv4 address to test from")
+    profile = tmp_path / "outsider.xml"
+    profile.write_text(OUTSIDER_PROFILE.format(address=address))
+    outsider_env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "ROS_STATIC_PEERS": address,
+                    "FASTDDS_DEFAULT_PROFILES_FILE": str(profile)}
+    with running_nodes([BEHAVIORS], {"swarm_behaviors": {"robots": 2}}, tmp_path / "logs") as supervisor:
+        control = BackgroundNode("open_control")  # this process has no profile: UDP on every interface
+        try:
+            deadline = time.monotonic() + 60
+            while not any(n == "swarm_behaviors" for n in control.node.get_node_names()):
+                assert time.monotonic() < deadline, "the behaviours node never came up"
+                time.sleep(0.1)
+            done = subprocess.run([sys.executable, "-c", OUTSIDER, "open_control", "60", "5"], env=outsider_env,
+                                  capture_output=True, text=True, timeout=120)
+        finally:
+            control.close()
+        assert supervisor.exited() is None
+    seen = json.loads(done.stdout.strip().splitlines()[-1])
+    assert "open_control" in seen, (seen, done.stderr[-2000:])
+    assert "swarm_behaviors" not in seen, seen
