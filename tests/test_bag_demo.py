@@ -9,6 +9,7 @@ equal the mission script run in-process with the bag's seed, bit for bit.
 """
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -35,10 +36,12 @@ DURATION = 10.0
 def foraging_bag(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo") / "foraging"
     result = subprocess.run([sys.executable, "-m", "swarmgail.cli", "demo", "--mission", "foraging", "--out", str(out),
-                             "--seed", "4", "--duration", str(DURATION), "--scan", "--rate-factor", "2"],
-                            capture_output=True, text=True, timeout=300)
+                             "--seed", "4", "--duration", str(DURATION), "--scan", "--rate-factor", "2",
+                             "--progress-period", "1"], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "wrote" in result.stdout
+    assert re.search(r"^swarmgail demo: episode \d+\.\d / 10 s; [\d.]+ s, \d+ messages, [\d.]+ (kB|MB)$",
+                     result.stdout, re.M), result.stdout
     return out
 
 

@@ -10,6 +10,7 @@ closed with metadata and hold every message published). The bags are also read w
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -123,7 +124,7 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_completes_the_bag(tmp
 def test_signal_closes_the_bag_with_every_message(tmp_path, guard, sig):
     log, bag_dir = tmp_path / "published.jsonl", tmp_path / "stopped"
     pub = publisher(log=log, log_dir=tmp_path, rate=25.0, rounds=50, session=SESSION)
-    rec = swarmgail(["record", "--out", str(bag_dir)], log_dir=tmp_path, name="recorder")
+    rec = swarmgail(["record", "--out", str(bag_dir), "--progress-period", "0.5"], log_dir=tmp_path, name="recorder")
     try:
         wait_for(lambda: read_log(log)[1], timeout=90, what="the publisher to finish")
         guard.note(rec.pid)
@@ -133,7 +134,9 @@ def test_signal_closes_the_bag_with_every_message(tmp_path, guard, sig):
         if rec.poll() is None:
             rec.kill()
         stop(pub, signal.SIGINT)
-    assert "wrote" in (tmp_path / "recorder.out").read_text()
+    out = (tmp_path / "recorder.out").read_text()
+    assert "wrote" in out
+    assert re.search(r"^recording: \d+\.\d s, \d+ messages, [\d.]+ (kB|MB)$", out, re.M), out
     bag = read_bag(bag_dir)
     assert bag.complete, bag.problems
     assert bag.scan.closed and bag.scan.indexed and bag.metadata["message_count"] == len(bag.messages)
@@ -198,3 +201,26 @@ def test_recorder_refuses_a_system_running_another_mission(tmp_path, guard):
     assert result.returncode == 1, result.stderr
     assert "mission is 'foraging', not 'aggregation'" in result.stderr.strip().splitlines()[-1]
     assert not bag_dir.exists()
+
+
+def test_a_second_simulator_joining_stops_the_recording_with_exit_1_and_a_closed_bag(tmp_path, guard):
+    """A second /clock in the domain (it steps back) ends the recording: exit 1 naming it, the bag closed."""
+    bag_dir = tmp_path / "mixed"
+    first = publisher(log=tmp_path / "first.jsonl", log_dir=tmp_path, rate=20.0, session=SESSION)
+    rec = swarmgail(["record", "--out", str(bag_dir)], log_dir=tmp_path, name="recorder")
+    second = None
+    try:
+        wait_for(lambda: bag_dir.exists() and len(read_log(tmp_path / "first.jsonl")[0]) > 40, timeout=90,
+                 what="the recording to start and the first clock to pass 4 s")
+        second = publisher(log=tmp_path / "second.jsonl", log_dir=tmp_path, rate=20.0)
+        code = rec.wait(timeout=90)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+        stop(first, signal.SIGINT)
+        if second is not None:
+            stop(second, signal.SIGINT)
+    err = (tmp_path / "recorder.err").read_text()
+    assert code == 1, err
+    assert re.search(r"error: /clock went back from [\d.]+ s to [\d.]+ s: another simulator in this ROS domain", err)
+    assert read_bag(bag_dir).scan.closed

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -96,3 +97,56 @@ def test_a_second_sim_in_the_same_domain_gives_way_and_the_first_keeps_running()
         if first.poll() is None:
             first.kill()
             first.wait()
+
+
+@pytest.mark.ros
+def test_demo_refuses_a_running_sim_which_says_paused_and_keeps_its_logs(tmp_path):
+    """`swarmgail demo` in a busy domain exits 1 without touching the sim; the sim's status says PAUSED
+    while paused, and its node-log folder outlives a clean stop."""
+    from std_srvs.srv import Trigger
+
+    from ros_system import Probe
+
+    sim = subprocess.Popen(sim_command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue[str] = queue.Queue()
+    reader = threading.Thread(target=lambda: [lines.put(line) for line in sim.stdout], daemon=True)
+    reader.start()
+    seen: list[str] = []
+
+    def read_until(pattern, timeout: float = 60) -> re.Match:
+        deadline = time.monotonic() + timeout
+        while True:
+            seen.append(lines.get(timeout=max(deadline - time.monotonic(), 0.1)))
+            found = re.search(pattern, seen[-1])
+            if found:
+                return found
+    probe = None
+    try:
+        log_dir = read_until(r"node logs and parameters in (\S+)").group(1)
+        read_until(STATUS)
+        demo = subprocess.run([sys.executable, "-m", "swarmgail.cli", "demo", "--mission", "foraging", "--out",
+                               str(tmp_path / "hijack")], capture_output=True, text=True, timeout=120)
+        assert demo.returncode == 1, demo.stdout + demo.stderr
+        assert re.search(r"error: ROS_DOMAIN_ID=\d+ is busy: .*(swarmgail pid \d+|/clock|/swarm_sim/pause)",
+                         demo.stderr), demo.stderr
+        assert not (tmp_path / "hijack").exists()
+        probe = Probe("pause_probe")
+        assert probe.call("/swarm_sim/pause", Trigger).success
+        read_until(r"\| PAUSED \(clock still for \d+ s")
+        assert probe.call("/swarm_sim/resume", Trigger).success
+        read_until(r"RTF\s+[\d.]+ \| reward")
+        assert sim.poll() is None
+        sim.send_signal(signal.SIGINT)
+        assert sim.wait(timeout=30) == 0
+        stderr = sim.stderr.read()
+        assert "warning" not in stderr and "went back" not in stderr, stderr  # the demo never touched it
+    finally:
+        if probe is not None:
+            probe.close()
+        if sim.poll() is None:
+            sim.kill()
+            sim.wait()
+    reader.join(timeout=10)
+    rest = "".join(seen) + "".join(lines.get() for _ in range(lines.qsize()))
+    assert f"node logs kept in {log_dir}" in rest, rest
+    assert (Path(log_dir) / "swarm_sim.log").exists() and (Path(log_dir) / "params.yaml").exists()

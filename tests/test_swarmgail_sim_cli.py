@@ -122,3 +122,21 @@ def test_a_clock_ahead_of_what_our_simulator_can_have_reached_is_foreign():
     assert not foreign_clock(8.7, elapsed=3.0, rate_factor=3.0)
     assert foreign_clock(1e6, elapsed=DOMAIN_CHECK - 1, rate_factor=0.0)
     assert not foreign_clock(1e6, elapsed=DOMAIN_CHECK + 1, rate_factor=0.0)
+
+
+def test_user_recordings_under_bags_are_ignored_by_git_and_the_shipped_ones_are_not():
+    import shutil
+    import subprocess
+
+    from swarm_sim_node.workspace import REPO_ROOT
+
+    if shutil.which("git") is None or not (REPO_ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+
+    def ignored(path: str) -> bool:
+        return subprocess.run(["git", "check-ignore", "-q", "--no-index", path], cwd=REPO_ROOT).returncode == 0
+    for path in ("bags/my_run/metadata.yaml", "bags/my_run/my_run_0.mcap", "bags/foraging/take2/take2_0.mcap",
+                 "bags/notes.txt"):
+        assert ignored(path), path
+    for path in ("bags/README.md", "bags/foraging/demo/demo_0.mcap", "bags/dispersion/demo/metadata.yaml"):
+        assert not ignored(path), path

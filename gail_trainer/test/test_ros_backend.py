@@ -5,6 +5,7 @@ import rclpy
 from std_msgs.msg import Float64MultiArray
 
 from gail_trainer.lockstep_launch import lockstep_nodes
+from swarm_sim_node.domain import DomainBusy
 from gail_trainer.lockstep_client import GailTrainerNode
 from gail_trainer.sim_backend import LocalSim
 from gail_trainer.swarm_task import SwarmTask, default_arena_path, mission_arena
@@ -38,7 +39,7 @@ def rollout(env, steps, seed):
 def test_same_seed_same_trajectories_in_process_and_over_ros(ros):
     arena = mission_arena(MISSION)
     shards = (3, 2)
-    with lockstep_nodes(shards, robots=3, arena_file=default_arena_path(MISSION)) as names:
+    with lockstep_nodes(shards, robots=3, arena_file=default_arena_path(MISSION), check_domain=False) as names:
         node = GailTrainerNode(sim_nodes=names, n_robots=3, control_period=1.0, mission=MISSION, timeout=30)
         try:
             assert node.shards == shards and node.n_envs == 5
@@ -55,7 +56,8 @@ def test_same_seed_same_trajectories_in_process_and_over_ros(ros):
 
 
 def test_bad_requests_are_rejected_and_the_node_keeps_serving(ros):
-    with lockstep_nodes((2,), robots=3, arena_file=default_arena_path(MISSION), prefix="bad") as names:
+    with lockstep_nodes((2,), robots=3, arena_file=default_arena_path(MISSION), prefix="bad",
+                        check_domain=False) as names:
         node = GailTrainerNode(sim_nodes=names, n_robots=3, control_period=1.0, timeout=30)
         try:
             pub = node._requests["/" + names[0]]
@@ -77,6 +79,10 @@ def test_missing_or_mismatched_nodes_give_clear_errors(ros):
     with lockstep_nodes((1,), robots=2, arena_file=default_arena_path(MISSION), prefix="odd") as names:
         with pytest.raises(ValueError, match=r"simulates 2 robots per env, not 3.*'foraging', not 'aggregation'"):
             GailTrainerNode(sim_nodes=names, n_robots=3, control_period=1.0, mission="aggregation", timeout=30)
+        # a second trainer launching nodes of the same names would drive the first one's node too
+        with pytest.raises(DomainBusy, match=r"is busy: a node announces itself on /odd_0/info"):
+            with lockstep_nodes((1,), robots=2, arena_file=default_arena_path(MISSION), prefix="odd"):
+                pass
 
 
 def _wait_reply(node, name, seq):
