@@ -6,7 +6,7 @@ PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator swarm_bags gail_tr
 MISSION ?= foraging
 ROBOTS  ?= 3
 
-.PHONY: setup sim test test-all bench bench-setup clean
+.PHONY: setup sim test test-all bench bench-setup faults clean
 
 setup: $(STAMP)
 
@@ -44,6 +44,10 @@ $(BENCH_STAMP): benchmarks/vmas-requirements.txt Makefile
 
 bench: $(STAMP) $(BENCH_STAMP)
 	BENCH_VENV_PYTHON=$(CURDIR)/$(BENCH_PY) $(PY) benchmarks/run.py
+
+# The fault-injection figures of issue 10 alone (also part of `make bench`), merged into build/bench.json.
+faults: $(STAMP)
+	$(PY) benchmarks/run.py --only faults
 
 clean:
 	rm -rf .venv build

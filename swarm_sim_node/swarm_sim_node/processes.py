@@ -10,8 +10,8 @@ FastDDS's shared-memory transport keeps, per participant, a segment
 holds locked (``flock``) as long as it lives (FastDDS 2.x named them ``fastrtps_*``).
 A process killed with SIGKILL cannot remove them (549 KB each).
 :func:`reclaim_stale_segments` removes the segments whose lock file nobody holds, the
-test FastDDS's own ``fastdds shm clean`` uses, and only those older than a few seconds
-(a participant being created takes its lock within microseconds). Port segments
+test FastDDS's own ``fastdds shm clean`` uses, and only those older than :data:`MIN_AGE`
+(a participant being created takes its lock within microseconds of creating the file). Port segments
 (``fastdds_port<N>``) are shared by every participant of a domain and left alone.
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ from pathlib import Path
 PR_SET_PDEATHSIG = 1
 SHM_DIR = Path("/dev/shm")
 SEGMENT_LOCK = re.compile(r"^(fastdds|fastrtps)_[0-9a-f]{16}_el$")
-MIN_AGE = 5.0
+MIN_AGE = 1.0
 """Seconds a lock file must exist before its segment may be reclaimed."""
 
 
