@@ -18,6 +18,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from swarm_behaviors.script import ScriptEvent
+from swarm_sim_node.qos import COMMAND_QOS
 from . import topics as T
 
 
@@ -38,10 +39,10 @@ class ScriptPlayer(Node):
         self.cmd_vel_count = 0
         """cmd_vel messages of robot 0 received (the behaviours node is acting)."""
         self.create_subscription(Clock, T.CLOCK, self._on_clock, 100)
-        self.create_subscription(String, T.COMMAND_STATUS, self._on_status, 100)
+        self.create_subscription(String, T.COMMAND_STATUS, self._on_status, COMMAND_QOS)
         self.create_subscription(T.message_class(T.TWIST), T.robot_topic(0, "cmd_vel"), self._on_cmd_vel, 10)
-        self._event_pubs = {"command": self.create_publisher(String, T.COMMAND, 10),
-                            "beacons": self.create_publisher(String, T.BEACONS, 10)}
+        self._event_pubs = {"command": self.create_publisher(String, T.COMMAND, COMMAND_QOS),
+                            "beacons": self.create_publisher(String, T.BEACONS, COMMAND_QOS)}
         self.triggers = {
             "pause": self.create_client(Trigger, f"/{sim}/pause"),
             "resume": self.create_client(Trigger, f"/{sim}/resume"),
