@@ -84,6 +84,7 @@ def cmdline(pid: int) -> str:
         return ""
 
 
+@pytest.mark.slow
 def test_sigkilled_trainer_leaves_no_lockstep_node_behind(tmp_path):
     train = subprocess.Popen([sys.executable, "-m", "swarmgail.cli", "train", "ppo", "--mission", "aggregation",
                               "--envs", "2", "--timesteps", str(100 * 2 * 3 * 51), "--no-progress",

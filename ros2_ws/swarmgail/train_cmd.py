@@ -8,13 +8,17 @@ Examples::
     swarmgail train ppo --mission full_speed --out runs/fs --sim ros --launch-sim-nodes 2
 
 Restarting the same command after an interruption resumes the run from its last
-snapshot. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
+snapshot. ``--launch-sim-nodes K`` starts K local lock-step nodes (localhost discovery
+and the loopback-only FastDDS profile of :mod:`swarmgail.ros_env`, in the user's
+ROS_DOMAIN_ID); it exits 1 when nodes of their names already run in the domain, and the
+nodes die with the trainer. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
 ``runs/NAME/config.json``.
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 
 from gail_trainer.config import add_config_arguments, config_from_args
@@ -41,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     from gail_trainer.swarm_task import default_arena_path
     from gail_trainer.train import train
     from swarm_sim_node.domain import DomainBusy
+    from swarmgail.ros_env import apply_ros_defaults
 
     try:
         cfg = config_from_args(args)
@@ -54,6 +59,9 @@ def run(args: argparse.Namespace) -> int:
     if launch and not 1 <= launch <= cfg.envs:
         print(f"swarmgail train: --launch-sim-nodes must be in [1, --envs={cfg.envs}]", file=sys.stderr)
         return 2
+    if launch:  # local nodes only: localhost discovery and the loopback-only profile, in the user's domain
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        apply_ros_defaults(os.environ, domain_id=os.environ.get("ROS_DOMAIN_ID", "0"))
     with contextlib.ExitStack() as stack:
         if launch:
             shards = [cfg.envs // launch + (k < cfg.envs % launch) for k in range(launch)]
