@@ -10,15 +10,24 @@ from pathlib import Path
 
 import pytest
 
-from swarm_sim_node.processes import SHM_DIR, reclaim_stale_segments
+from swarm_sim_node.processes import SEGMENT_LOCK, SHM_DIR, reclaim_stale_segments
 
 pytestmark = pytest.mark.ros
 
 PARTICIPANT = "import rclpy, time; rclpy.init(); n = rclpy.create_node('shm_owner'); print('up', flush=True); time.sleep(600)"
 
 
-def segment_locks() -> set[str]:
-    return {p.name for p in SHM_DIR.glob("fastdds_*_el") if not p.name.startswith("fastdds_port")}
+def segment_locks(pid: int) -> set[str]:
+    """Names of the FastDDS segment lock files the live process ``pid`` holds open."""
+    out = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        try:
+            target = Path(os.readlink(fd))
+        except OSError:
+            continue
+        if target.parent == SHM_DIR and SEGMENT_LOCK.match(target.name):
+            out.add(target.name)
+    return out
 
 
 def alive(pid: int) -> bool:
@@ -40,12 +49,11 @@ def wait_for(condition, timeout: float, what: str) -> None:
 
 
 def start_participant() -> tuple[subprocess.Popen, set[str]]:
-    """A child with one DDS participant; returns it with the segment lock files that appeared for it."""
-    before = segment_locks()
+    """A child with one DDS participant; returns it with the segment lock files it holds."""
     proc = subprocess.Popen([sys.executable, "-c", PARTICIPANT], stdout=subprocess.PIPE, text=True)
     assert proc.stdout.readline().strip() == "up"
-    wait_for(lambda: segment_locks() - before, 30, "the participant's shared-memory segment")
-    return proc, segment_locks() - before
+    wait_for(lambda: segment_locks(proc.pid), 30, "the participant's shared-memory segment")
+    return proc, segment_locks(proc.pid)
 
 
 def test_the_segments_of_a_sigkilled_participant_are_reclaimed_and_a_live_ones_kept():
@@ -53,13 +61,12 @@ def test_the_segments_of_a_sigkilled_participant_are_reclaimed_and_a_live_ones_k
         pytest.skip("no /dev/shm")
     dead, dead_locks = start_participant()
     live, live_locks = start_participant()
-    live_locks -= dead_locks
     try:
         dead.kill()
         dead.wait()
         stale = {p.name for p in SHM_DIR.glob("fastdds_*_el")}
         assert dead_locks <= stale  # SIGKILL leaves them behind
-        removed = {p.name for p in reclaim_stale_segments(min_age=0.0)}
+        removed = {p.name for p in reclaim_stale_segments()}
         assert dead_locks <= removed and {n[:-3] for n in dead_locks} <= removed
         assert not any((SHM_DIR / n).exists() or (SHM_DIR / n[:-3]).exists() for n in dead_locks)
         assert live_locks and all((SHM_DIR / n).exists() and (SHM_DIR / n[:-3]).exists() for n in live_locks)
@@ -67,7 +74,7 @@ def test_the_segments_of_a_sigkilled_participant_are_reclaimed_and_a_live_ones_k
         live.kill()
         live.wait()
         dead.kill() if dead.poll() is None else None
-    reclaim_stale_segments(min_age=0.0)
+    reclaim_stale_segments()
 
 
 def children(pid: int) -> list[int]:
