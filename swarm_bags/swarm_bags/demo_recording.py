@@ -68,6 +68,7 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
     from rclpy.signals import SignalHandlerOptions
 
     from swarm_sim_node.arena import parse_arena
+    from . import topics as T
     from .info import bag_info
     from .rollout import rollout_script
     from .recorder_node import BagRecorder, ProgressTicker, spin_recorder
@@ -145,6 +146,10 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
 
         spin_until(lambda: player.ready() and recorder.matched() and recorder.sim_time_ns is not None,
                    "starting the nodes")
+        clocks = player.count_publishers(T.CLOCK)
+        if clocks > 1:  # a simulator the start-up survey did not see yet: its services would answer too
+            raise DemoError(f"{clocks} simulators publish {T.CLOCK} in this ROS domain; another one is running, "
+                            f"stop it or use another ROS_DOMAIN_ID (nothing was paused or reset)")
         wait(player.call("pause"), "pausing the simulator")
         settle()
         wait(player.call("reset_behaviors"), "resetting the behaviours")
