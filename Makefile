@@ -2,11 +2,11 @@
 PY      := .venv/bin/python
 PIP     := .venv/bin/pip
 STAMP   := .venv/.installed
-PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator swarm_bags gail_trainer turtlebot_controller ros2_ws
+PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator swarm_bags gail_trainer turtlebot_controller swarm_ui ros2_ws
 MISSION ?= foraging
 ROBOTS  ?= 3
 
-.PHONY: setup sim test test-all bench bench-setup faults clean
+.PHONY: setup browser sim test test-all bench bench-setup faults clean
 
 setup: $(STAMP)
 
@@ -18,13 +18,17 @@ $(STAMP): requirements.txt requirements.lock
 	$(PIP) check
 	touch $(STAMP)
 
+# The browser tests drive Debian's chromium (Playwright with executable_path): installed here when missing.
+browser:
+	@command -v chromium >/dev/null || { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; }
+
 sim: $(STAMP)
 	.venv/bin/swarmgail sim --mission $(MISSION) --robots $(ROBOTS)
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest -q -m "not slow"
 
-test-all: $(STAMP)
+test-all: $(STAMP) browser
 	$(PY) -m pytest -q
 
 # VMAS, the simulator baseline, gets its own venv: it pulls the old `gym`, which breaks `imitation`.
@@ -42,7 +46,7 @@ $(BENCH_STAMP): benchmarks/vmas-requirements.txt Makefile
 	$(BENCH_PY) -m pip check
 	touch $(BENCH_STAMP)
 
-bench: $(STAMP) $(BENCH_STAMP)
+bench: $(STAMP) $(BENCH_STAMP) browser
 	BENCH_VENV_PYTHON=$(CURDIR)/$(BENCH_PY) $(PY) benchmarks/run.py
 
 # The fault-injection figures of issue 10 alone (also part of `make bench`), merged into build/bench.json.
