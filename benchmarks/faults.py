@@ -150,9 +150,9 @@ def busy_domain(*, quick: bool = False) -> list[dict]:
     import tempfile
 
     env = _env()
-    sim = subprocess.Popen([sys.executable, "-m", "swarmgail.cli", "sim", "--robots", "3", "--rate-factor", "2",
-                            "--status-period", "0.5"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                           text=True)
+    sim = subprocess.Popen([sys.executable, "-m", "swarmgail.cli", "sim", "--no-ui", "--robots", "3",
+                            "--rate-factor", "2", "--status-period", "0.5"], env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True)
     try:
         if not _wait(lambda: "RTF" in (sim.stdout.readline() or "RTF"), DEADLINE):
             raise RuntimeError("swarmgail sim did not start")
@@ -212,7 +212,7 @@ def orphans_and_shm(*, quick: bool = False) -> list[dict]:
         except OSError:
             return ""
 
-    sim_nodes, sim_left = kill_starter([sys.executable, "-m", "swarmgail.cli", "sim", "--robots", "3"],
+    sim_nodes, sim_left = kill_starter([sys.executable, "-m", "swarmgail.cli", "sim", "--no-ui", "--robots", "3"],
                                        lambda pid: "swarm_" in cmdline(pid) or "feature_aggregator" in cmdline(pid), 3)
     with tempfile.TemporaryDirectory() as tmp:
         train_nodes, train_left = kill_starter(
@@ -221,8 +221,8 @@ def orphans_and_shm(*, quick: bool = False) -> list[dict]:
              "--launch-sim-nodes", "1"], lambda pid: "lockstep_node" in cmdline(pid), 1)
     leaked = {p.name for p in stale_segments(min_age=0.0)} - before
     time.sleep(MIN_AGE)  # younger lock files are left alone: their participant may be starting up
-    subprocess.run([sys.executable, "-m", "swarmgail.cli", "sim", "--robots", "1", "--duration", "2"], env=env,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+    subprocess.run([sys.executable, "-m", "swarmgail.cli", "sim", "--no-ui", "--robots", "1", "--duration", "2"],
+                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
     remaining = {n for n in leaked if (SHM_DIR / n).exists()}
     return [
         _record("nodes_left_after_sim_sigkill", sim_left, f"of {sim_nodes} nodes", item=5, goal=0),

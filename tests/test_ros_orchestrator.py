@@ -108,7 +108,7 @@ def test_demo_refuses_a_running_sim_which_says_paused_and_keeps_its_logs(tmp_pat
 
     from ros_system import Probe
 
-    sim = subprocess.Popen(sim_command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sim = subprocess.Popen(sim_command("--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     reader = threading.Thread(target=lambda: [lines.put(line) for line in sim.stdout], daemon=True)
     reader.start()

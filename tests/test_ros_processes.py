@@ -14,7 +14,8 @@ from swarm_sim_node.processes import SEGMENT_LOCK, SHM_DIR, reclaim_stale_segmen
 
 pytestmark = pytest.mark.ros
 
-PARTICIPANT = "import rclpy, time; rclpy.init(); n = rclpy.create_node('shm_owner'); print('up', flush=True); time.sleep(600)"
+PARTICIPANT = ("import rclpy, time; rclpy.init(); n = rclpy.create_node('shm_owner'); print('up', flush=True); "
+               "time.sleep(600)")
 
 
 def segment_locks(pid: int) -> set[str]:

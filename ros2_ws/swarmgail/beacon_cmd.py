@@ -5,7 +5,8 @@ replaces the beacon set by these two (ids b0, b1); ``swarmgail beacon clear`` re
 every beacon. Each ``--beacon`` is ``X,Y,RADIUS,BEHAVIOR[,TX,TY[,MAX_SPEED]]`` (metres,
 m/s). The set carries an ``id`` (``--id``, default generated) that the reply echoes.
 Prints the behaviours node's reply; exit status 0 accepted, 1 rejected, 2 bad
-arguments, 3 no behaviours node answered. ``--dry-run`` prints the JSON and the equivalent ``ros2 topic pub --once`` line.
+arguments, 3 no behaviours node answered. ``--dry-run`` prints the JSON and the
+equivalent ``ros2 topic pub --once`` line.
 """
 from __future__ import annotations
 
