@@ -4,7 +4,9 @@ Each was recorded from the real nodes over DDS. Checked here without ROS: the ba
 complete and self-describing; its commands are the mission script at the script's
 times, so re-executing it with the session's seed equals running the script
 in-process bit for bit; and the run as recorded starts from that seed's spawn and
-agrees with the features and rewards the aggregator published.
+its rewards, as the aggregator published them, are the mission's reward recomputed
+here from the recorded poses, odometry speeds and the arena's colours by the test's
+own implementation of the DESIGN.md table (not the project's ``MissionReward``).
 """
 from __future__ import annotations
 
@@ -62,6 +64,40 @@ def test_re_executing_a_shipped_bag_equals_the_script_in_process(shipped):
     assert all(t.obs.shape == (52, 33) and t.acts.shape == (51, 2) and t.terminal for t in trajs)
 
 
+def colour_at(arena, xy: np.ndarray) -> np.ndarray:
+    """Ground colour (0 gray, 1 white, 2 black) under points ``xy`` (..., 2): the last patch containing them."""
+    out = np.zeros(xy.shape[:-1], dtype=int)
+    for patch in arena.patches:
+        d = xy - np.asarray(patch.center)
+        if patch.shape == "circle":
+            inside = np.hypot(d[..., 0], d[..., 1]) <= patch.radius
+        else:
+            inside = (np.abs(d[..., 0]) <= patch.size[0] / 2) & (np.abs(d[..., 1]) <= patch.size[1] / 2)
+        out[inside] = {"white": 1, "black": 2}[patch.color]
+    return out
+
+
+def mission_rewards(mission: str, pos: np.ndarray, speed: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """Reward of each step (T,) from the states after it: pos (T, N, 2) m, speed (T, N) m/s, colour (T, N).
+
+    DESIGN.md's table: mean speed v, grouping g = mean distance to the centroid floored
+    at the robot radius (0.17 m); foraging +10 when an empty robot stands on the black
+    source (picks up) or a loaded one on the white nest (delivers), nobody loaded at the start.
+    """
+    v = speed.mean(axis=1)
+    g = np.maximum(np.linalg.norm(pos - pos.mean(axis=1, keepdims=True), axis=2).mean(axis=1), 0.17)
+    if mission != "foraging":
+        return {"standing_still": -v, "full_speed": v, "controlled_speed": -np.abs(0.1 - v),
+                "aggregation": 1 / g, "dispersion": -1 / g}[mission]
+    loaded = np.zeros(pos.shape[1], dtype=bool)
+    out = []
+    for c in colour:
+        scores = (~loaded & (c == 2)) | (loaded & (c == 1))
+        loaded ^= scores
+        out.append(10.0 * scores.sum())
+    return np.array(out)
+
+
 def test_recorded_run_starts_at_the_seeds_spawn_and_matches_its_rewards(shipped):
     mission, bag = shipped
     s = bag.session
@@ -71,7 +107,13 @@ def test_recorded_run_starts_at_the_seeds_spawn_and_matches_its_rewards(shipped)
     np.testing.assert_array_equal(rec.pos[0], again.pos[0])
     np.testing.assert_array_equal(rec.obs[0], again.obs[0])
     np.testing.assert_allclose(rec.features[0], again.features[0], rtol=1e-6, atol=1e-6)
-    assert bag_info(bag.path).return_ == pytest.approx(float(rec.rewards.sum()), rel=1e-6, abs=1e-5)
+    # the aggregator's /swarm/reward (float32) == the reward recomputed from the poses and odometry
+    pos, speed = rec.pos[1:, 0], rec.obs[1:, 0, :, 0]
+    want = mission_rewards(mission, pos, speed, colour_at(s.arena_object(), pos))
+    np.testing.assert_allclose(rec.rewards[:, 0], want, rtol=1e-6, atol=1e-6)
+    if mission == "foraging":
+        assert want.sum() >= 50  # items were picked up and delivered: the state machine was exercised
+    assert bag_info(bag.path).return_ == pytest.approx(float(want.sum()), rel=1e-5, abs=1e-4)
     if mission == "standing_still":  # nobody moves: the DDS run is the in-process run
         np.testing.assert_array_equal(rec.pos, again.pos)
         np.testing.assert_allclose(rec.features, again.features, rtol=1e-6, atol=1e-5)
