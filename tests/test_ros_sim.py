@@ -145,23 +145,34 @@ def test_non_finite_and_over_limit_cmd_vel_never_move_a_robot_beyond_its_limits(
 
 
 def test_the_watchdog_stops_a_robot_whose_commands_stop(sim):
+    """The wiring: cmd_vel reaches the watchdog, which stops the robot (its exact boundary: test_sim_watchdog.py).
+
+    Judged by stamps: the sim received the last command no earlier than the probe's
+    latest /clock when it was published, so the robot moves for at least CMD_TIMEOUT
+    after that; once stopped, it stays where it stopped.
+    """
     probe, _ = sim
     pub = probe.publisher("/robot_1/cmd_vel", Twist)
     msg = Twist()
     msg.linear.x, msg.angular.z = 0.2, 1.0  # a 0.2 m circle: no wall in the way
     probe.clear("/robot_1/odom")
-    for _ in range(40):
+    deadline = time.monotonic() + 20
+    while not any(o[2] > 0.1 for _, o in probe.received("/robot_1/odom")):
+        assert time.monotonic() < deadline, "the commanded robot never moved"
         pub.publish(msg)
-        time.sleep(0.025)
-    stopped_at = latest_clock(probe)
-    wait_until(lambda: probe.received("/robot_1/odom")[-1][0] / 1e9 > stopped_at + 3.0, 10, "3 s more of odometry")
+        time.sleep(PHYSICS_DT / RATE)  # one command per physics step
+    pub.publish(msg)
+    last_sent = latest_clock(probe)
+
+    def stopped_for(seconds: float) -> bool:
+        odom = probe.received("/robot_1/odom")
+        moving = [t for t, o in odom if o[2] > 0.0 or o[3] != 0.0]
+        return bool(moving) and odom[-1][0] / 1e9 >= moving[-1] / 1e9 + seconds
+    wait_until(lambda: stopped_for(2.0), 30, "2 s of odometry of the stopped robot")
     odom = probe.received("/robot_1/odom")
-    moving = [(t / 1e9, o) for t, o in odom if o[2] > 0.1]
-    assert moving, "the commanded robot never moved"
-    last_move = max(t for t, _ in moving)
-    slack = 1.0  # s of simulated time (0.25 s of wall time at 4x) for the last command to cross DDS under load
-    assert last_move <= stopped_at + CMD_TIMEOUT + slack
-    after = [o for t, o in odom if t / 1e9 > stopped_at + CMD_TIMEOUT + slack]
+    last_move = max(t for t, o in odom if o[2] > 0.0 or o[3] != 0.0) / 1e9
+    assert last_move >= last_sent + CMD_TIMEOUT - 1e-9
+    after = [o for t, o in odom if t / 1e9 > last_move]
     assert after and all(o[2] == 0.0 and o[3] == 0.0 for o in after)
     assert len({o[:2] for o in after}) == 1  # and it stays where it stopped
 

@@ -16,7 +16,8 @@ Subscribes ``/robot_i/cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
 ``cmd_vel_stamped``). The engine clamps commands to the robot's limits and turns a
 non-finite one into a stop; the node logs a warning naming the robot (at most one per
 robot every ``warn_period`` wall seconds). A robot whose last command is older than
-``cmd_timeout`` simulated seconds stops, like a Create 3 base.
+``cmd_timeout`` simulated seconds stops, like a Create 3 base (the boundary, in physics
+steps: :mod:`swarm_sim_node.watchdog`).
 
 Services: ``~/reset`` (std_srvs/Trigger) respawns the robots from the ``seed``
 parameter if it was changed since the last spawn, else from the next seed, in the
@@ -58,6 +59,7 @@ from swarm_sim_node.robot_model import V_MAX, W_MAX
 from swarm_sim_node.ros_messages import seconds_to_ns, split_ns, yaw_to_quaternion
 from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, beam_angles, cast_scan
 from swarm_sim_node.spin import run_node
+from swarm_sim_node.watchdog import CommandWatchdog
 
 NODE_NAME = "swarm_sim"
 DEFAULT_ARENA = Arena(mission="standing_still", name="empty")
@@ -77,7 +79,6 @@ class SwarmSimNode(Node):
         self.physics_dt = p["physics_dt"]
         self._dt_ns = seconds_to_ns(self.physics_dt)
         self._publish_every = max(1, round(1.0 / (p["publish_rate"] * self.physics_dt)))
-        self._cmd_timeout = p["cmd_timeout"]
         self._warn_period = p["warn_period"]
         self._beams = p["scan_beams"]
         self._range_max = p["scan_range_max"]
@@ -89,8 +90,8 @@ class SwarmSimNode(Node):
         self.steps = 0
         """Physics steps since the node started; the clock is ``steps * physics_dt``."""
         self.paused = False
-        self._cmd = np.zeros((1, self.n_robots, 2))
-        self._cmd_time = np.full(self.n_robots, -math.inf)
+        self._watchdog = CommandWatchdog(n_robots=self.n_robots, physics_dt=self.physics_dt,
+                                         timeout=p["cmd_timeout"])
         self._last_warning = np.full((self.n_robots, 2), -math.inf)
 
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, topics.SENSOR_DEPTH)
@@ -153,7 +154,7 @@ class SwarmSimNode(Node):
             if p.name == "rate_factor":
                 self._start_timer(float(p.value))
             elif p.name == "cmd_timeout":
-                self._cmd_timeout = float(p.value)
+                self._watchdog.timeout = float(p.value)
             elif p.name == "warn_period":
                 self._warn_period = float(p.value)
         return SetParametersResult(successful=True)
@@ -216,8 +217,7 @@ class SwarmSimNode(Node):
             self._warn(i, 0, f"non-finite cmd_vel (v={v}, w={w}): robot stopped")
         elif not (0.0 <= v <= V_MAX and -W_MAX <= w <= W_MAX):
             self._warn(i, 1, f"cmd_vel (v={v:g}, w={w:g}) outside v in [0, {V_MAX}] m/s, |w| <= {W_MAX} rad/s: clamped")
-        self._cmd[0, i] = v, w
-        self._cmd_time[i] = self.steps * self.physics_dt
+        self._watchdog.receive(i, v, w, step=self.steps)
 
     def _warn(self, i: int, kind: int, text: str) -> None:
         """Log ``text`` for robot ``i`` unless a warning of the same ``kind`` was logged within ``warn_period``."""
@@ -229,9 +229,7 @@ class SwarmSimNode(Node):
     def _on_step(self) -> None:
         if self.paused:
             return
-        now = self.steps * self.physics_dt
-        fresh = (now - self._cmd_time <= self._cmd_timeout)[None, :, None]
-        self.sim.set_command(np.where(fresh, self._cmd, 0.0))
+        self.sim.set_command(self._watchdog.commands(self.steps)[None])
         self.sim.physics_step()
         self._tick_clock()
         if self.steps % self._publish_every == 0:
@@ -295,8 +293,7 @@ class SwarmSimNode(Node):
         self.sim = SwarmSim(arena, n_envs=1, n_robots=self.n_robots, physics_dt=self.physics_dt, seed=seed)
         self._seed, self._arena_file = seed, path
         self.set_parameters([Parameter("seed", value=seed)])
-        self._cmd[...] = 0.0
-        self._cmd_time[...] = -math.inf
+        self._watchdog.clear()
         self._tick_clock()
         self._publish_sensors()
         response.success = True
