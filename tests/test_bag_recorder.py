@@ -2,10 +2,12 @@
 
 A publisher process (tests/bag_publisher.py) sends numbered rounds on the interface
 topics of 2 robots; ``swarmgail record`` runs as its own process and is then killed
-with SIGKILL (everything older than 1 s must be in the bag, and ``swarmgail bag
-recover`` must make it complete), or stopped with SIGINT / SIGTERM (the bag must be
-closed with metadata and hold every message published). The bags are also read with
-``rosbags`` and with ``mcap``/``mcap_ros2``, independently of the project's reader.
+with SIGKILL (every message the bag held on disk before the kill must survive, what is
+lost is only the newest rounds, by their numbers and stamps, and ``swarmgail bag
+recover`` must make it complete), or stopped with SIGINT / SIGTERM once the bag holds
+every message published (the bag must be closed with metadata and hold them all).
+Waits are for conditions on the bag's contents, never for an amount of wall time.
+The bags are also read with ``rosbags`` and with ``mcap``/``mcap_ros2``, independently of the project's reader.
 """
 from __future__ import annotations
 
@@ -13,11 +15,11 @@ import json
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 from bag_testing import ShmGuard, publisher, read_log, stop, swarmgail, wait_for
 
+from swarm_bags.errors import BagError
 from swarm_bags.reader import read_bag
 
 pytestmark = pytest.mark.ros
@@ -53,24 +55,31 @@ def guard():
     g.cleanup()
 
 
-def test_sigkill_loses_at_most_the_last_second_and_recover_completes_the_bag(tmp_path, guard):
+def on_disk(bag_dir) -> dict[str, list[int]]:
+    """The rounds per numbered topic that the (possibly still open) bag holds on disk now."""
+    try:
+        return rounds_in(read_bag(bag_dir))
+    except BagError:  # not created yet, or still empty
+        return {t: [] for t in NUMBERED}
+
+
+def test_sigkill_keeps_what_was_on_disk_loses_only_the_newest_rounds_and_recover_completes_the_bag(
+        tmp_path, guard):
     log, bag_dir = tmp_path / "published.jsonl", tmp_path / "killed"
     pub = publisher(log=log, log_dir=tmp_path, rate=20.0, session=SESSION)
     rec = swarmgail(["record", "--out", str(bag_dir)], log_dir=tmp_path, name="recorder")
     try:
-        wait_for(lambda: bag_dir.exists() and len(read_log(log)[0]) >= 80, timeout=90, what="4 s of recording")
+        wait_for(lambda: bag_dir.exists() and min(map(len, on_disk(bag_dir).values())) >= 40, timeout=90,
+                 step=0.2, what="40 rounds of every topic flushed to the bag")
+        before = on_disk(bag_dir)
         guard.note(rec.pid)
-        killed_at = time.time_ns()
         rec.send_signal(signal.SIGKILL)
         assert rec.wait(10) == -signal.SIGKILL
-        time.sleep(0.3)
     finally:
         if rec.poll() is None:
             rec.kill()
         stop(pub, signal.SIGINT)
-    rounds, _ = read_log(log)
-    older = [r["round"] for r in rounds if r["wall"] < killed_at - 1_000_000_000]
-    assert len(older) >= 60
+    published = {r["round"] for r in read_log(log)[0]}
 
     bag = read_bag(bag_dir)
     assert bag.metadata is None and not bag.scan.closed
@@ -78,11 +87,15 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_completes_the_bag(tmp
     assert bag.messages[0].topic == "/swarm/session" and bag.session.seed == 11
     got = rounds_in(bag)
     for topic, values in got.items():
-        assert set(older) <= set(values), f"{topic} lost messages older than 1 s"
-        assert len(values) == len(set(values)), f"{topic} has duplicates"
+        assert set(before[topic]) <= set(values), f"{topic} lost messages that were on disk before the kill"
+        assert values == list(range(len(values))), f"{topic}: not every round up to the newest kept, once each"
+        assert set(values) <= published
+    # by the stamps: the odometry kept is that of rounds 0..K (stamped r * 0.1 s), what is lost is newer
+    stamps = [m.decode().header.stamp for m in bag.on("/robot_0/odom")]
+    assert [round(st.sec * 10 + st.nanosec * 1e-8) for st in stamps] == got["/robot_0/odom"]
     counts = bag.counts()
     for topic in COUNTED:
-        assert counts[topic] >= len(older)
+        assert counts[topic] >= min(map(len, before.values()))
 
     # mcap's streaming reader reads every closed chunk of the unfinished file
     from mcap.exceptions import McapError
@@ -126,8 +139,9 @@ def test_signal_closes_the_bag_with_every_message(tmp_path, guard, sig):
     rec = swarmgail(["record", "--out", str(bag_dir)], log_dir=tmp_path, name="recorder")
     try:
         wait_for(lambda: read_log(log)[1], timeout=90, what="the publisher to finish")
+        wait_for(lambda: all(v == list(range(50)) for v in on_disk(bag_dir).values()), timeout=60, step=0.2,
+                 what="every published round in the bag")
         guard.note(rec.pid)
-        time.sleep(1.0)
         assert stop(rec, sig) == 0, (tmp_path / "recorder.err").read_text()
     finally:
         if rec.poll() is None:

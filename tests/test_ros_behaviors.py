@@ -7,7 +7,6 @@ probe publisher; robot positions are read from the pose topics.
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -61,16 +60,18 @@ def swarmgail(*args: str) -> subprocess.CompletedProcess:
 
 
 def settle(probe, seconds: float = 1.0) -> np.ndarray:
-    """Positions once no robot has moved more than 1 mm in ``seconds`` of wall time."""
-    deadline = time.monotonic() + 40
-    before = positions(probe)
-    while True:
-        time.sleep(seconds)
-        now = positions(probe)
-        if np.abs(now - before).max() < 1e-3:
-            return now
-        assert time.monotonic() < deadline, "the robots never came to rest"
-        before = now
+    """Positions once no robot has moved more than 1 mm over ``seconds`` of simulated time (pose stamps),
+    all of it after the call."""
+    since = max(p[-1, 2] for p in paths(probe))
+
+    def rested() -> bool:
+        for p in paths(probe):
+            recent = p[p[:, 2] >= p[-1, 2] - seconds]
+            if p[-1, 2] - seconds < since or np.abs(recent[:, :2] - recent[-1, :2]).max() >= 1e-3:
+                return False
+        return True
+    wait_until(rested, 60, "the robots to come to rest")
+    return positions(probe)
 
 
 def fresh_start(probe) -> np.ndarray:

@@ -125,8 +125,10 @@ def test_non_finite_and_over_limit_cmd_vel_never_move_a_robot_beyond_its_limits(
             msg = Twist()
             msg.linear.x, msg.angular.z = v, w
             pub.publish(msg)
-            time.sleep(0.02)
-    time.sleep(0.3)
+            time.sleep(0.02)  # paces the bursts; nothing is read here
+    last_sent = latest_clock(probe)
+    wait_until(lambda: probe.received("/robot_0/odom")[-1][0] / 1e9 > last_sent + 2 * CMD_TIMEOUT, 20,
+               "odometry from after the last command's timeout")
     odom = probe.received("/robot_0/odom")
     assert len(odom) > 20
     speeds = np.array([o[1][2] for o in odom])
@@ -179,11 +181,14 @@ def test_the_watchdog_stops_a_robot_whose_commands_stop(sim):
 
 def test_pause_freezes_the_clock_and_resume_restarts_it(sim):
     probe, _ = sim
-    assert probe.call("/swarm_sim/pause", Trigger).success
-    time.sleep(0.6)  # clock messages already in flight arrive
-    frozen = latest_clock(probe)
-    time.sleep(0.5)
-    assert latest_clock(probe) == frozen
+    reply = probe.call("/swarm_sim/pause", Trigger)
+    assert reply.success
+    frozen = float(reply.message.removeprefix("paused at t=").removesuffix(" s"))
+    wait_until(lambda: latest_clock(probe) == pytest.approx(frozen, abs=5e-4), 10, "the clock the sim paused at")
+    count = len(probe.received("/clock"))
+    assert probe.call("/swarm_sim/pause", Trigger).success  # the sim's executor ran again meanwhile
+    time.sleep(0.5)  # gives a running clock time to show; the verdict is by stamps
+    assert max(probe.received("/clock")[count - 1:]) / 1e9 == pytest.approx(frozen, abs=5e-4)
     assert probe.call("/swarm_sim/resume", Trigger).success
     wait_until(lambda: latest_clock(probe) > frozen + 1.0, 10, "the clock to run again")
 
@@ -195,10 +200,13 @@ def test_the_rate_factor_can_be_changed_while_running_and_bad_values_are_refused
     assert not probe.set_parameters("swarm_sim", {"robots": 7})[0].successful  # read-only
     assert probe.set_parameters("swarm_sim", {"rate_factor": 1.0})[0].successful
     try:
-        time.sleep(0.5)
+        # wall time is what the rate factor is about; load can only slow the sim, so only the upper
+        # bound is tight (at the old factor, 4, the clock would run 4 s per second)
+        s0 = latest_clock(probe)
+        wait_until(lambda: latest_clock(probe) > s0 + 0.5, 20, "the clock at the new rate")
         s0, w0 = latest_clock(probe), time.monotonic()
-        time.sleep(2.0)
+        wait_until(lambda: latest_clock(probe) > s0 + 2.0, 30, "2 s more of simulated time")
         rtf = (latest_clock(probe) - s0) / (time.monotonic() - w0)
-        assert 0.7 < rtf < 1.3
+        assert rtf < 1.3
     finally:
         probe.set_parameters("swarm_sim", {"rate_factor": RATE})

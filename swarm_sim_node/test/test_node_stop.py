@@ -3,7 +3,6 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 
@@ -15,12 +14,19 @@ NODE = textwrap.dedent("""
     from swarm_sim_node.spin import run_node
 
     class Stuck(Node):
+        def __init__(self, name):
+            super().__init__(name)
+            self._started = self.create_timer(0.01, self._spinning)
+
+        def _spinning(self):
+            self.destroy_timer(self._started)
+            print("spinning", flush=True)
+
         def destroy_node(self):
             if {hang}:
                 time.sleep(60)
             return super().destroy_node()
 
-    print("spinning", flush=True)
     sys.exit(run_node(lambda: Stuck("stuck_teardown"), name="stuck_teardown"))
 """)
 
@@ -29,8 +35,7 @@ def stop_node(hang: bool) -> tuple[int, str]:
     proc = subprocess.Popen([sys.executable, "-c", NODE.format(hang=hang)], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     try:
-        assert proc.stdout.readline().strip() == "spinning"
-        time.sleep(0.5)
+        assert proc.stdout.readline().strip() == "spinning"  # printed from inside the spin
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=30)
     finally:
