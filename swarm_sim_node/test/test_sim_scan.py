@@ -4,7 +4,7 @@ import pytest
 
 from swarm_sim_node.arena import Arena, Shape
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import LIDAR_RANGE, RADIUS
+from swarm_sim_node.robot_model import LIDAR_RANGE, RADIUS, SECTOR_WIDTH
 from swarm_sim_node.scan import SCAN_RANGE_MAX, cast_scan, sectors_from_scan
 
 WIDE = Arena(mission="standing_still", spawn_zones=(Shape("rectangle", (0.0, 0.0), size=(4.0, 4.0)),))
@@ -52,13 +52,49 @@ def test_a_beam_through_a_robot_centre_reads_its_surface_distance():
     assert alone.shape == (1, 1, 360) and np.isinf(alone).all()
 
 
+CROWD = Arena(mission="standing_still", spawn_zones=(Shape("rectangle", (0.0, 0.0), size=(2.4, 2.4)),))
+"""8 robots in a 2.4 m square: most sectors see a robot within the 2 m cap."""
+
+
 def test_sectors_from_a_simulated_scan_match_the_simulator_lidar():
-    sim = SwarmSim(WIDE, n_envs=200, n_robots=4, seed=1)
+    """Equal within 1 mm, except where the beams hitting a robot straddle a sector border.
+
+    ``SwarmSim.lidar()`` files a robot under the sector of its centre; the scan sees a
+    run of consecutive beams hitting bodies (one robot, or several whose bodies overlap
+    in bearing) and files the run under one sector. So a reading may differ only where
+    the run holding the robot it shows crosses the border, and every reading of
+    either is some robot's surface distance (or the cap).
+    """
+    sim = SwarmSim(CROWD, n_envs=200, n_robots=8, seed=1)
     got = sectors_from_scan(cast_scan(sim.pos, sim.theta), 0.0, INC, SCAN_RANGE_MAX)
     want = sim.lidar()
+    assert (want == LIDAR_RANGE).mean() < 0.45  # the comparison is about distances, not caps
     close = np.abs(got - want) < 1e-3
-    assert close.mean() > 0.99  # the rest: a robot's centre within half a beam of a sector border, or occlusion
-    assert (got[~close] > 0).all()
+    assert close.mean() > 0.97
+
+    offset = sim.pos[:, None, :, :] - sim.pos[:, :, None, :]  # (E, i, j, 2): j seen from i
+    dist = np.linalg.norm(offset, axis=-1)
+    surface = dist - RADIUS
+    bearing = np.arctan2(offset[..., 1], offset[..., 0]) - sim.theta[:, :, None]
+    half_width = np.arcsin(np.minimum(RADIUS / np.where(dist > 0, dist, np.inf), 1.0)) + INC
+    for e, i, k in np.argwhere(~close):
+        others = (np.arange(sim.n_robots) != i) & (surface[e, i] < SCAN_RANGE_MAX)
+        readings = [r for r in (got[e, i, k], want[e, i, k]) if r < LIDAR_RANGE]
+        seen = others & (np.abs(surface[e, i, :, None] - readings) < 1e-3).any(-1)
+        assert len(readings) == sum((np.abs(surface[e, i, others] - r) < 1e-3).any() for r in readings), (e, i, k)
+        # the run of bodies overlapping in bearing that holds the robots seen, as an angle interval
+        centre = bearing[e, i, np.flatnonzero(seen)[0]]
+        rel = (bearing[e, i] - centre + np.pi) % (2 * np.pi) - np.pi
+        lo, hi = (rel - half_width[e, i])[seen].min(), (rel + half_width[e, i])[seen].max()
+        grown = True
+        while grown:
+            joins = others & (rel - half_width[e, i] <= hi) & (rel + half_width[e, i] >= lo)
+            new_lo, new_hi = (rel - half_width[e, i])[joins].min(), (rel + half_width[e, i])[joins].max()
+            grown = (new_lo, new_hi) != (lo, hi)
+            lo, hi = new_lo, new_hi
+        borders = (np.array([k, k + 1]) * SECTOR_WIDTH - centre + np.pi) % (2 * np.pi) - np.pi
+        assert ((lo <= borders) & (borders <= hi)).any(), \
+            f"env {e} robot {i} sector {k}: scan {got[e, i, k]} vs lidar {want[e, i, k]}, no border crossed"
 
 
 def test_sectors_ignore_invalid_returns_and_cap_at_the_lidar_range():
