@@ -10,6 +10,8 @@ own implementation of the DESIGN.md table (not the project's ``MissionReward``).
 """
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -20,7 +22,9 @@ from swarm_sim_node.workspace import BAG_DIR
 from swarm_bags import topics as T
 from swarm_bags.info import bag_info
 from swarm_bags.reader import read_bag
-from swarm_bags.trajectories import bag_rollout, bag_rollouts, bag_script, recorded_rollout
+from swarm_bags.trajectories import bag_rollout, bag_rollouts, bag_script, episode_start_ns, recorded_rollout
+from swarm_sim_node.engine import SwarmSim
+from swarm_sim_node.ros_messages import quaternion_to_yaw
 
 
 @pytest.fixture(scope="module", params=MISSIONS)
@@ -117,3 +121,86 @@ def test_recorded_run_starts_at_the_seeds_spawn_and_matches_its_rewards(shipped)
     if mission == "standing_still":  # nobody moves: the DDS run is the in-process run
         np.testing.assert_array_equal(rec.pos, again.pos)
         np.testing.assert_allclose(rec.features, again.features, rtol=1e-6, atol=1e-5)
+
+
+def recorded_physics(bag):
+    """Poses (S+1, N, 3) stamped at every physics step of the episode, and each robot's cmd_vel (log ns, (v, w))."""
+    s = bag.session
+    dt, t0 = int(round(s.physics_dt * 1e9)), episode_start_ns(bag)
+    steps = int(round(s.duration / s.physics_dt))
+    poses = np.full((steps + 1, s.n_robots, 3), np.nan)
+    cmds = []
+    for i in range(s.n_robots):
+        for m in bag.on(T.robot_topic(i, "pose")):
+            p = m.decode()
+            k, off = divmod(p.header.stamp.sec * 10**9 + p.header.stamp.nanosec - t0, dt)
+            if off == 0 and 0 <= k <= steps:
+                q = p.pose.orientation
+                poses[k, i] = p.pose.position.x, p.pose.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)
+        msgs = bag.on(T.robot_topic(i, "cmd_vel"))
+        cmds.append((np.array([m.log_time for m in msgs]), np.array([(c.linear.x, c.angular.z)
+                                                                    for c in (m.decode() for m in msgs)])))
+    assert not np.isnan(poses).any()
+    return poses, cmds
+
+
+def test_the_recorded_run_is_the_engine_driven_by_the_commands_the_simulator_received(shipped):
+    """Where recorded run and re-execution part, and why: the commands in force, not the physics.
+
+    (1) One engine step from the recorded poses of physics step s, with each robot holding
+    the last cmd_vel the recorder logged by the clock of step s - lag (lag 0, 1 or 2 steps),
+    reproduces the recorded poses of step s + 1 within 1 micrometre (the engine's float32
+    heading trigonometry: the wrapped yaw of a quaternion and the engine's unwrapped heading
+    round differently) in at least 90 % of the steps (measured: all 510 in five missions,
+    with lag 0 in 506-510; 487 in foraging, whose crowded way points make contacts, where
+    such rounding can flip the collision resolution). (2) Positions agree bit for bit up to
+    the first control step whose mean command differs, and differ from the next one on:
+    the run departs from its re-execution only where the commands did (the behaviours node
+    acted on a pose or bumper one physics step old, or the simulator stepped before a
+    command arrived), never through pose rounding or clock sampling.
+    """
+    mission, bag = shipped
+    s = bag.session
+    poses, cmds = recorded_physics(bag)
+    dt, t0 = int(round(s.physics_dt * 1e9)), episode_start_ns(bag)
+    sim = SwarmSim(s.arena_object(), n_envs=1, n_robots=s.n_robots, physics_dt=s.physics_dt)
+
+    def held(i: int, clock: int) -> np.ndarray:
+        times, values = cmds[i]
+        j = np.searchsorted(times, clock, side="right") - 1
+        return values[j] if j >= 0 else np.zeros(2)
+
+    explained = 0
+    for k in range(len(poses) - 1):
+        for lags in sorted(itertools.product((0, 1, 2), repeat=s.n_robots), key=sum):
+            sim.set_state(poses[k][None, :, :2], poses[k][None, :, 2])
+            sim.set_command(np.array([[held(i, t0 + (k - lag) * dt) for i, lag in enumerate(lags)]]))
+            sim.physics_step()
+            if np.abs(sim.pos[0] - poses[k + 1, :, :2]).max() < 1e-6:
+                explained += 1
+                break
+    assert explained >= 0.9 * (len(poses) - 1), f"{explained} of {len(poses) - 1} physics steps"
+
+    rec, again = recorded_rollout(bag), bag_rollout(bag, n_rollouts=1)
+    differs = np.flatnonzero(np.abs(rec.acts - again.acts).max(axis=(1, 2, 3)) > 1e-9)
+    moved = np.flatnonzero(np.abs(rec.pos - again.pos).max(axis=(1, 2, 3)) > 0)
+    if mission == "standing_still":
+        assert differs.size == moved.size == 0
+    else:
+        assert differs.size and moved[0] == differs[0] + 1, (differs[:3], moved[:3])
+
+
+def test_the_recorded_return_is_near_its_re_execution(shipped):
+    """Within 3 % of the largest step reward per step (measured: aggregation 242.9 vs 238.4, dispersion
+    -25.9 vs -25.6, foraging 180 vs 190 (one item), full speed 13.16 vs 13.22, controlled speed -0.72 vs -0.63).
+
+    A model of the timing faults of (1) above, each physics step's pose, bumper and command
+    one step late with probability 5 %, spreads re-executions from the same spawn by
+    ±2.0 in aggregation (235.4-246.6) and ±0.2 in full speed, but by less than the
+    recorded difference in dispersion and foraging: there a command applied a step
+    off its scripted time matters too. Training uses the re-execution (bags/README.md).
+    """
+    mission, bag = shipped
+    rec, again = recorded_rollout(bag), bag_rollout(bag, n_rollouts=1)
+    scale = np.abs(np.concatenate([rec.rewards, again.rewards])).max()
+    assert abs(rec.returns[0] - again.returns[0]) <= 0.03 * scale * rec.n_steps + 1e-9
