@@ -1,0 +1,116 @@
+"""GAIL learns: a short run on a shipped bag beats its initial policy and the trivial policies.
+
+Mission: Controlled Speed (reward ``-|0.1 - mean v|`` per step, demonstration: Random
+capped at 0.11 m/s, return about -0.7). Its trivial policies are bad in opposite
+directions: standing still (-5.1) and the Random behaviour at full speed (-7.8), so a
+policy only beats both by imitating the demonstrated speed. (In Full Speed the Random
+behaviour *is* the demonstration, which imitation cannot beat.)
+
+Two seeds, 10 rounds of 2 envs each (3,060 agent steps), with a discriminator that
+takes 8 steps per round at learning rate 1e-3 (the paper's defaults take 2 at 3e-4 and
+need the full budget). Every policy is scored deterministically on the same 10
+held-out spawn seeds; "beats by a margin" means the mean return is higher by more than
+three standard errors of the difference of the two means. The final discriminator
+classifies held-out samples (the demonstration re-executed from unseen seeds vs. the
+final policy's own episodes on those seeds) better than chance by more than three
+standard deviations of a coin's accuracy on that many samples.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import PPO
+
+from gail_trainer.config import TrainConfig
+from gail_trainer.demonstrations import load_demonstrations
+from gail_trainer.evaluation import evaluate_policy
+from gail_trainer.networks import SwarmDiscriminator
+from gail_trainer.rollouts import run_policy, sb3_actor
+from gail_trainer.run_files import RunFiles
+from gail_trainer.spaces import action_space, observation_space, to_normalized
+from gail_trainer.swarm_task import mission_arena
+from gail_trainer.train import train
+from swarm_bags.rollout import rollout_script
+from swarm_bags.trajectories import bag_rollout, rollout_to_trajectories
+from swarm_behaviors.missions import demo_script
+
+from conftest import shipped_bag
+
+MISSION = "controlled_speed"
+ROUNDS, ENVS, ROBOTS = 10, 2, 3
+EVAL_SEEDS = tuple(range(100, 110))
+HELD_OUT_SEED = 1000
+"""Spawn seed of the held-out samples (training uses the bag's seeds 0-4 and its own episode seeds)."""
+
+
+def config(out, seed: int) -> TrainConfig:
+    return TrainConfig(algo="gail", mission=MISSION, out=str(out), demos=(str(shipped_bag(MISSION)),), seed=seed,
+                       envs=ENVS, robots=ROBOTS, timesteps=ENVS * ROBOTS * 51 * ROUNDS, snapshots=ROUNDS,
+                       demo_batch_size=128, disc_updates=8, disc_lr=1e-3, n_epochs=10, learning_rate=2e-3)
+
+
+@pytest.fixture(scope="module")
+def demonstrations(tmp_path_factory):
+    return load_demonstrations(config(tmp_path_factory.mktemp("cfg"), 0))
+
+
+@pytest.fixture(scope="module")
+def trivial() -> dict[str, np.ndarray]:
+    """Returns on the evaluation seeds of the trivial policies: every robot stopped, every robot on Random."""
+    arena = mission_arena(MISSION)
+
+    def returns(behaviour: str) -> np.ndarray:
+        return rollout_script(demo_script(behaviour, n_robots=ROBOTS), arena=arena, n_envs=len(EVAL_SEEDS),
+                              n_robots=ROBOTS, seeds=EVAL_SEEDS, mission=MISSION).returns
+    return {"standing still": returns("standing_still"), "Random": returns("full_speed")}
+
+
+def margin(a: np.ndarray, b: np.ndarray) -> float:
+    """Three standard errors of the difference of the means of two independent samples."""
+    return 3.0 * float(np.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b)))
+
+
+def samples(rollout) -> tuple[th.Tensor, th.Tensor]:
+    """(joint obs (S, 33), normalised actions (S, 2)) of every robot's every step of a rollout."""
+    trajs = rollout_to_trajectories(rollout, action_map=to_normalized)
+    obs = np.concatenate([t.obs[:-1] for t in trajs])
+    acts = np.concatenate([t.acts for t in trajs])
+    return th.as_tensor(obs, dtype=th.float32), th.as_tensor(acts, dtype=th.float32)
+
+
+def held_out_accuracy(files: RunFiles, cfg: TrainConfig) -> tuple[float, int]:
+    """The final discriminator's accuracy on held-out expert vs. generated samples, and samples per class."""
+    _, checkpoint = files.latest_checkpoint()
+    net = SwarmDiscriminator(observation_space(), action_space(), hidden=cfg.disc_hidden)
+    net.load_state_dict(th.load(checkpoint / "trainer.pt", weights_only=False)["extra"]["disc"])
+    net.eval()
+    expert = bag_rollout(shipped_bag(MISSION), n_rollouts=2, seed=HELD_OUT_SEED)
+    model = PPO.load(checkpoint / "ppo.zip", device="cpu")
+    th.manual_seed(0)
+    generated = run_policy(sb3_actor(model, deterministic=False), arena=mission_arena(MISSION),
+                           seeds=expert.seeds, n_robots=ROBOTS)
+    with th.no_grad():
+        (eo, ea), (go, ga) = samples(expert), samples(generated)
+        expert_logit = net(eo, ea, eo, th.zeros(len(eo)))
+        generated_logit = net(go, ga, go, th.zeros(len(go)))
+    n = len(eo)
+    return 0.5 * float((expert_logit > 0).float().mean() + (generated_logit < 0).float().mean()), n
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_gail_beats_its_initial_policy_and_the_trivial_policies(seed, demonstrations, trivial, tmp_path):
+    cfg = config(tmp_path / "run", seed)
+    train(cfg, demonstrations=demonstrations, progress=False)
+    files = RunFiles(cfg.out)
+    first = evaluate_policy(files.snapshot(0), cfg, EVAL_SEEDS)
+    final = evaluate_policy(files.policy, cfg, EVAL_SEEDS)
+    print(f"seed {seed}: final {final.mean():.2f} ± {final.std():.2f}, initial {first.mean():.2f} ± {first.std():.2f}, "
+          + ", ".join(f"{k} {v.mean():.2f} ± {v.std():.2f}" for k, v in trivial.items()))
+    for name, base in {"its initial policy": first, **trivial}.items():
+        assert final.mean() > base.mean() + margin(final, base), \
+            f"final {final.mean():.2f} ± {final.std():.2f} does not beat {name} {base.mean():.2f} ± {base.std():.2f}"
+
+    accuracy, n = held_out_accuracy(files, cfg)
+    print(f"seed {seed}: held-out discriminator accuracy {accuracy:.3f} on {n} + {n} samples")
+    assert accuracy > 0.5 + 3 * 0.5 / np.sqrt(2 * n), f"held-out discriminator accuracy {accuracy:.3f} ({n} + {n})"
