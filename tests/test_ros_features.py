@@ -9,11 +9,10 @@ aggregator, respawns the robots from a seed and gives every robot a constant com
 an in-process :class:`SwarmSim` with :class:`SwarmFeatures` and :class:`MissionReward`
 must give bit-identical features (as float32, the wire type) and rewards.
 """
-import time
-
 import numpy as np
 import pytest
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import PoseStamped, Twist
+from rclpy.duration import Duration
 from std_msgs.msg import Float32, Float32MultiArray
 from std_srvs.srv import Trigger
 
@@ -45,6 +44,9 @@ def system(tmp_path_factory):
             probe.record("/swarm/features", Float32MultiArray,
                          convert=lambda m: (m.layout.dim[0].label, m.layout.dim[0].size, np.array(m.data)))
             probe.record("/swarm/reward", Float32, convert=lambda m: np.float32(m.data))
+            for i in range(ROBOTS):
+                probe.record(f"/vicon/robot_{i}/robot_{i}", PoseStamped,
+                             convert=lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
             wait_until(lambda: len(probe.received("/swarm/reward")) > 0, 30, "the first reward")
             yield probe
         finally:
@@ -71,8 +73,14 @@ def in_process(ticks: int) -> tuple[np.ndarray, np.ndarray]:
 
 def test_features_on_the_topic_equal_the_in_process_core_on_the_same_seed(system):
     probe = system
-    assert probe.call("/swarm_sim/pause", Trigger).success
-    time.sleep(1.0)  # let messages already on the wire arrive before the aggregator restarts
+    reply = probe.call("/swarm_sim/pause", Trigger)
+    assert reply.success
+    paused_ns = round(float(reply.message.removeprefix("paused at t=").removesuffix(" s")) * 10) * 100_000_000
+    # the sim's last sensor messages, sent before its reply, have reached this node (and so, sent at
+    # the same time to it, the aggregator) before the aggregator restarts
+    wait_until(lambda: all(probe.received(f"/vicon/robot_{i}/robot_{i}")
+                           and probe.received(f"/vicon/robot_{i}/robot_{i}")[-1] >= paused_ns for i in range(ROBOTS)),
+               10, "the poses stamped at the pause")
     assert probe.call("/feature_aggregator/reset", Trigger).success
     probe.clear("/swarm/features")
     probe.clear("/swarm/reward")
@@ -83,7 +91,8 @@ def test_features_on_the_topic_equal_the_in_process_core_on_the_same_seed(system
         msg = Twist()
         msg.linear.x, msg.angular.z = float(v), float(w)
         pub.publish(msg)
-    time.sleep(1.0)  # the commands reach the paused simulator
+    for pub in pubs:  # every command is in the simulator's queue, so handled before the resume request
+        assert pub.wait_for_all_acked(Duration(seconds=10))
     assert probe.call("/swarm_sim/resume", Trigger).success
     wait_until(lambda: len(probe.received("/swarm/reward")) >= TICKS, 60, f"{TICKS} feature vectors")
 
