@@ -79,11 +79,13 @@ def test_recorded_topics_match_what_the_nodes_published(foraging_bag):
     np.testing.assert_array_equal(rec.obs[0], direct.obs[0])
 
     # lidar rebuilt from the poses == the simulator's scan reduced to sectors, within the 1 deg beam
-    # spacing (1 cm), sector by sector, except where a robot's bearing lies within a beam spacing
-    # of a sector boundary: there the scan may file it in the neighbouring sector (where it can
-    # also be hidden behind a nearer robot), so only the distances seen are compared
+    # spacing (1 cm), sector by sector. Two cases are geometry, not error, and are decided from the
+    # recorded poses: a robot whose bearing lies within a beam spacing of a sector border may be
+    # filed in the neighbouring sector, and a robot partly hidden behind a nearer one that lies in
+    # another sector may show no nearest beam of its own. In those sectors only the distances seen
+    # are compared; every other sector exactly, so what is checked never depends on how the run went.
     t0, cp = episode_start_ns(bag), int(bag.session.control_period * 1e9)
-    ambiguous = []
+    exact = total = 0
     for i in range(3):
         scans = {}
         for m in bag.on(T.robot_topic(i, "scan")):
@@ -94,18 +96,29 @@ def test_recorded_topics_match_what_the_nodes_published(foraging_bag):
             sectors = sectors_from_scan(np.array(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_max)
             rebuilt = rec.obs[k, 0, i, LIDAR]
             offset = np.delete(rec.pos[k, 0] - rec.pos[k, 0, i], i, axis=0)
-            surface = np.linalg.norm(offset, axis=1) - RADIUS
+            dist = np.linalg.norm(offset, axis=1)
+            surface = dist - RADIUS
             bearing = (np.arctan2(offset[:, 1], offset[:, 0]) - rec.theta[k, 0, i]) % (2 * np.pi)
-            to_boundary = np.abs((bearing + SECTOR_WIDTH / 2) % SECTOR_WIDTH - SECTOR_WIDTH / 2)
+            sector = np.minimum((bearing // SECTOR_WIDTH).astype(int), 4)
             seen = surface < LIDAR_RANGE
-            ambiguous.append(bool((seen & (to_boundary < abs(scan.angle_increment))).any()))
-            if not ambiguous[-1]:
-                np.testing.assert_allclose(rebuilt, sectors, atol=0.01, err_msg=f"robot {i} step {k}")
-                continue
-            for reading in (rebuilt, sectors):
+            ambiguous = np.zeros(5, dtype=bool)
+            nearest_border = np.round(bearing / SECTOR_WIDTH).astype(int) % 5
+            near_border = seen & (np.abs(bearing - np.round(bearing / SECTOR_WIDTH) * SECTOR_WIDTH)
+                                  < abs(scan.angle_increment))
+            ambiguous[nearest_border[near_border]] = ambiguous[(nearest_border[near_border] - 1) % 5] = True
+            half = np.arcsin(np.minimum(RADIUS / dist, 1.0)) + abs(scan.angle_increment)
+            for a in np.flatnonzero(seen):
+                for b in np.flatnonzero(seen):
+                    apart = abs((bearing[a] - bearing[b] + np.pi) % (2 * np.pi) - np.pi)
+                    if surface[b] < surface[a] and sector[b] != sector[a] and apart < half[a] + half[b]:
+                        ambiguous[[sector[a], sector[b]]] = True  # a is partly hidden behind b
+            clear = ~ambiguous
+            np.testing.assert_allclose(rebuilt[clear], sectors[clear], atol=0.01, err_msg=f"robot {i} step {k}")
+            exact, total = exact + clear.sum(), total + 5
+            for reading in (rebuilt[ambiguous], sectors[ambiguous]):
                 near = reading[reading < LIDAR_RANGE]
                 assert (np.abs(near[:, None] - surface[None]).min(1) <= 0.01).all(), (i, k, reading, surface)
-    assert np.mean(ambiguous) <= 0.1, ambiguous
+    assert exact / total > 0.5, (exact, total)  # each robot in range blurs at most 2 of 5 sectors, rarely
 
     # the feature core on the rebuilt positions, speeds and colours == the aggregator's messages
     features = SwarmFeatures(n_envs=1, n_robots=3, bounds=bag.session.arena_object().bounds)
