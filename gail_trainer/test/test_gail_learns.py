@@ -34,18 +34,18 @@ from gail_trainer.train import train
 from swarm_bags.rollout import rollout_script
 from swarm_bags.trajectories import bag_rollout, rollout_to_trajectories
 from swarm_behaviors.missions import demo_script
-
-from conftest import shipped_bag
+from swarm_sim_node.workspace import BAG_DIR
 
 MISSION = "controlled_speed"
 ROUNDS, ENVS, ROBOTS = 10, 2, 3
 EVAL_SEEDS = tuple(range(100, 110))
+BAG = BAG_DIR / MISSION / "demo"
 HELD_OUT_SEED = 1000
 """Spawn seed of the held-out samples (training uses the bag's seeds 0-4 and its own episode seeds)."""
 
 
 def config(out, seed: int) -> TrainConfig:
-    return TrainConfig(algo="gail", mission=MISSION, out=str(out), demos=(str(shipped_bag(MISSION)),), seed=seed,
+    return TrainConfig(algo="gail", mission=MISSION, out=str(out), demos=(str(BAG),), seed=seed,
                        envs=ENVS, robots=ROBOTS, timesteps=ENVS * ROBOTS * 51 * ROUNDS, snapshots=ROUNDS,
                        demo_batch_size=128, disc_updates=8, disc_lr=1e-3, n_epochs=10, learning_rate=2e-3)
 
@@ -85,7 +85,7 @@ def held_out_accuracy(files: RunFiles, cfg: TrainConfig) -> tuple[float, int]:
     net = SwarmDiscriminator(observation_space(), action_space(), hidden=cfg.disc_hidden)
     net.load_state_dict(th.load(checkpoint / "trainer.pt", weights_only=False)["extra"]["disc"])
     net.eval()
-    expert = bag_rollout(shipped_bag(MISSION), n_rollouts=2, seed=HELD_OUT_SEED)
+    expert = bag_rollout(BAG, n_rollouts=2, seed=HELD_OUT_SEED)
     model = PPO.load(checkpoint / "ppo.zip", device="cpu")
     th.manual_seed(0)
     generated = run_policy(sb3_actor(model, deterministic=False), arena=mission_arena(MISSION),
