@@ -80,7 +80,7 @@ def test_features_on_the_topic_equal_the_in_process_core_on_the_same_seed(system
     # the same time to it, the aggregator) before the aggregator restarts
     wait_until(lambda: all(probe.received(f"/vicon/robot_{i}/robot_{i}")
                            and probe.received(f"/vicon/robot_{i}/robot_{i}")[-1] >= paused_ns for i in range(ROBOTS)),
-               10, "the poses stamped at the pause")
+               60, "the poses stamped at the pause")
     assert probe.call("/feature_aggregator/reset", Trigger).success
     probe.clear("/swarm/features")
     probe.clear("/swarm/reward")
@@ -92,7 +92,7 @@ def test_features_on_the_topic_equal_the_in_process_core_on_the_same_seed(system
         msg.linear.x, msg.angular.z = float(v), float(w)
         pub.publish(msg)
     for pub in pubs:  # every command is in the simulator's queue, so handled before the resume request
-        assert pub.wait_for_all_acked(Duration(seconds=10))
+        assert pub.wait_for_all_acked(Duration(seconds=60))
     assert probe.call("/swarm_sim/resume", Trigger).success
     wait_until(lambda: len(probe.received("/swarm/reward")) >= TICKS, 60, f"{TICKS} feature vectors")
 

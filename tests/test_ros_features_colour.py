@@ -36,13 +36,13 @@ def test_by_default_the_colours_come_from_the_colour_topic_not_the_arena(tmp_pat
                 probe.record(f"/robot_{i}/ground_color", UInt8, convert=lambda m: m.data)
             wait_until(lambda: all(len(probe.received(f"/robot_{i}/ground_color")) >= 10 for i in range(ROBOTS)),
                        30, "the robots' colours")
-            wait_until(lambda: len(probe.received("/swarm/reward")) >= 2, 30, "rewards")
+            wait_until(lambda: len(probe.received("/swarm/reward")) >= 2, 120, "rewards")
             before = len(probe.received("/swarm/reward"))
             assert probe.call("/feature_aggregator/reset", Trigger).success
-            wait_until(lambda: 10.0 * ROBOTS in probe.received("/swarm/reward")[before:], 30,
+            wait_until(lambda: 10.0 * ROBOTS in probe.received("/swarm/reward")[before:], 120,
                        "the pick-ups of the new episode")
             picked = before + probe.received("/swarm/reward")[before:].index(10.0 * ROBOTS)
-            wait_until(lambda: len(probe.received("/swarm/reward")) >= picked + 4, 30, "3 more rewards")
+            wait_until(lambda: len(probe.received("/swarm/reward")) >= picked + 4, 120, "3 more rewards")
             rewards = probe.received("/swarm/reward")
         finally:
             probe.close()

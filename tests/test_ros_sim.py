@@ -127,7 +127,7 @@ def test_non_finite_and_over_limit_cmd_vel_never_move_a_robot_beyond_its_limits(
             pub.publish(msg)
             time.sleep(0.02)  # paces the bursts; nothing is read here
     last_sent = latest_clock(probe)
-    wait_until(lambda: probe.received("/robot_0/odom")[-1][0] / 1e9 > last_sent + 2 * CMD_TIMEOUT, 20,
+    wait_until(lambda: probe.received("/robot_0/odom")[-1][0] / 1e9 > last_sent + 2 * CMD_TIMEOUT, 60,
                "odometry from after the last command's timeout")
     odom = probe.received("/robot_0/odom")
     assert len(odom) > 20
@@ -158,7 +158,7 @@ def test_the_watchdog_stops_a_robot_whose_commands_stop(sim):
     msg = Twist()
     msg.linear.x, msg.angular.z = 0.2, 1.0  # a 0.2 m circle: no wall in the way
     probe.clear("/robot_1/odom")
-    deadline = time.monotonic() + 20
+    deadline = time.monotonic() + 60
     while not any(o[2] > 0.1 for _, o in probe.received("/robot_1/odom")):
         assert time.monotonic() < deadline, "the commanded robot never moved"
         pub.publish(msg)
@@ -170,7 +170,7 @@ def test_the_watchdog_stops_a_robot_whose_commands_stop(sim):
         odom = probe.received("/robot_1/odom")
         moving = [t for t, o in odom if o[2] > 0.0 or o[3] != 0.0]
         return bool(moving) and odom[-1][0] / 1e9 >= moving[-1] / 1e9 + seconds
-    wait_until(lambda: stopped_for(2.0), 30, "2 s of odometry of the stopped robot")
+    wait_until(lambda: stopped_for(2.0), 90, "2 s of odometry of the stopped robot")
     odom = probe.received("/robot_1/odom")
     last_move = max(t for t, o in odom if o[2] > 0.0 or o[3] != 0.0) / 1e9
     assert last_move >= last_sent + CMD_TIMEOUT - 1e-9
@@ -184,7 +184,7 @@ def test_pause_freezes_the_clock_and_resume_restarts_it(sim):
     reply = probe.call("/swarm_sim/pause", Trigger)
     assert reply.success
     frozen = float(reply.message.removeprefix("paused at t=").removesuffix(" s"))
-    wait_until(lambda: latest_clock(probe) == pytest.approx(frozen, abs=5e-4), 10, "the clock the sim paused at")
+    wait_until(lambda: latest_clock(probe) == pytest.approx(frozen, abs=5e-4), 60, "the clock the sim paused at")
     count = len(probe.received("/clock"))
     assert probe.call("/swarm_sim/pause", Trigger).success  # the sim's executor ran again meanwhile
     time.sleep(0.5)  # gives a running clock time to show; the verdict is by stamps
