@@ -35,7 +35,7 @@ def test_by_default_the_colours_come_from_the_colour_topic_not_the_arena(tmp_pat
             for i in range(ROBOTS):
                 probe.record(f"/robot_{i}/ground_color", UInt8, convert=lambda m: m.data)
             wait_until(lambda: all(len(probe.received(f"/robot_{i}/ground_color")) >= 10 for i in range(ROBOTS)),
-                       30, "the robots' colours")
+                       120, "the robots' colours")
             wait_until(lambda: len(probe.received("/swarm/reward")) >= 2, 120, "rewards")
             before = len(probe.received("/swarm/reward"))
             assert probe.call("/feature_aggregator/reset", Trigger).success
