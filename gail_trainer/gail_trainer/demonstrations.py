@@ -8,7 +8,8 @@ the mission return of each rollout and where they came from (for the plots).
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,7 +52,7 @@ SESSION_SOURCES = {"ppo": "ppo", "demo": "scripted", "script": "scripted", "scri
 """Bag session ``source`` -> demonstration source; any other (``record``, teleop) is ``human``."""
 
 
-def bag_demonstrations(path: str | Path, *, mission: str, n_rollouts: int = 5,
+def bag_demonstrations(path, *, mission: str, n_rollouts: int = 5,
                        seed: int | None = None) -> tuple[object, str]:
     """The rollout arrays of one demonstration bag and its source (human, scripted or ppo).
 
@@ -80,12 +81,84 @@ def combine(parts: Sequence[Demonstrations], *, source: str = "") -> Demonstrati
                           names=tuple(n for p in parts for n in p.names), seeds=tuple(s for p in parts for s in p.seeds))
 
 
-def load_demonstrations(cfg) -> Demonstrations:
-    """The demonstrations of a GAIL configuration: every bag of ``cfg.demos`` (see :func:`bag_demonstrations`)."""
-    parts = []
+SESSION_FIELDS = {"robots": ("n_robots", "robots"), "control_period": ("control_period", "control period"),
+                  "physics_dt": ("physics_dt", "physics step")}
+"""Configuration field -> (session key, words) of the settings a demonstration bag fixes besides its arena."""
+
+
+def _bags(cfg) -> list:
+    """Every bag of ``cfg.demos`` (a ``swarm_bags.reader.Bag``), each checked to be a demonstration of the mission."""
+    from swarm_bags.trajectories import load_demonstration
+
+    out = []
     for path in cfg.demos:
         if not Path(path).exists():
             raise FileNotFoundError(f"demos: no bag at {path}")
-        rollout, source = bag_demonstrations(path, mission=cfg.mission, n_rollouts=cfg.demo_rollouts)
+        out.append(load_demonstration(path, mission=cfg.mission))
+    return out
+
+
+def _same_arena(a, b) -> bool:
+    """Whether two arenas are the same but for their names."""
+    return dataclasses.replace(a, name="") == dataclasses.replace(b, name="")
+
+
+def fit_to_demonstrations(cfg, *, given: Collection[str] = (), bags: Sequence | None = None):
+    """``cfg`` with the robots, control period, physics step and arena its demonstration bags were recorded with.
+
+    A field in ``given`` (set on the command line) is kept and must agree with every
+    bag; the others are taken from the bags, which must agree with each other. The
+    arena is compared without its name; one that is not the mission's shipped arena is
+    named by the first bag's path (``cfg.arena``; see
+    :func:`gail_trainer.swarm_task.mission_arena`). Raises ValueError naming both
+    values and the bag(s) of a contradiction. ``bags``: the bags of ``cfg.demos``, if
+    already read.
+    """
+    from .swarm_task import mission_arena
+
+    if cfg.algo != "gail" or not cfg.demos:
+        return cfg
+    sessions = [(b.name, b.session) for b in (bags if bags is not None else _bags(cfg))]
+    changes = {}
+    first_path, first = sessions[0]
+    for fld, (key, words) in SESSION_FIELDS.items():
+        for path, session in sessions[1:]:
+            if getattr(session, key) != getattr(first, key):
+                raise ValueError(f"demos: {first_path} was recorded with {words} {getattr(first, key)}, "
+                                 f"{path} with {getattr(session, key)}")
+        recorded = getattr(first, key)
+        if fld in given and getattr(cfg, fld) != recorded:
+            raise ValueError(f"{fld}: --{fld.replace('_', '-')} {getattr(cfg, fld)} contradicts {first_path}, "
+                             f"recorded with {words} {recorded}")
+        changes[fld] = recorded
+    arenas = [(path, session.arena_object()) for path, session in sessions]
+    for path, arena in arenas[1:]:
+        if not _same_arena(arena, arenas[0][1]):
+            raise ValueError(f"demos: {first_path} was recorded in arena {arenas[0][1].name!r}, {path} in another "
+                             f"arena {arena.name!r}")
+    recorded = arenas[0][1]
+    if "arena" in given and cfg.arena:
+        if not _same_arena(mission_arena(cfg.mission, cfg.arena), recorded):
+            raise ValueError(f"arena: --arena {cfg.arena} contradicts {first_path}, recorded in another arena "
+                             f"{recorded.name!r}")
+    elif not _same_arena(mission_arena(cfg.mission), recorded):
+        changes["arena"] = first_path
+    return dataclasses.replace(cfg, **changes)
+
+
+def load_demonstrations(cfg) -> Demonstrations:
+    """The demonstrations of a GAIL configuration: every bag of ``cfg.demos`` (see :func:`bag_demonstrations`).
+
+    Raises ValueError when the bags were recorded with other robots, control period,
+    physics step or arena than ``cfg`` (see :func:`fit_to_demonstrations`).
+    """
+    bags = _bags(cfg)
+    fitted = fit_to_demonstrations(cfg, given=(*SESSION_FIELDS, "arena"), bags=bags)
+    if fitted.arena != cfg.arena:
+        raise ValueError(f"arena: {bags[0].name} was recorded in another arena {bags[0].session.arena_object().name!r} "
+                         f"than the mission's default; pass --arena {bags[0].name}")
+    parts = []
+    for path, bag in zip(cfg.demos, bags):
+        rollout, source = bag_demonstrations(bag, mission=cfg.mission, n_rollouts=cfg.demo_rollouts)
         parts.append(from_rollout(rollout, source=source, names=[str(path)]))
     return combine(parts, source=cfg.demo_source)

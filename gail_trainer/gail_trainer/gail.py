@@ -8,10 +8,13 @@ shared by every robot, reading only its local observation
 focal action) pairs of demonstration vs. generated agent steps. Each round: PPO
 collects ``cfg.rollout_episodes`` episodes of every env rewarded by
 ``-log(1 - D)``, updates, then the discriminator takes ``cfg.disc_updates``
-steps on ``cfg.demo_batch_size`` expert and as many generated samples.
+steps on ``cfg.demo_batch_size`` expert and as many generated samples. The expert
+batches come from :class:`ExpertBatches` (checkpointed, so a resumed run draws the
+same ones).
 """
 from __future__ import annotations
 
+import copy
 import json
 import warnings
 from pathlib import Path
@@ -19,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 from imitation.algorithms.adversarial.gail import GAIL
+from imitation.data.rollout import flatten_trajectories
 from imitation.util import logger as imit_logger
 from imitation.util.networks import training
 from stable_baselines3 import PPO
@@ -30,6 +34,8 @@ from .run_files import RunFiles, open_run
 from .sim_backend import SimBackend
 from .training import RoundRunner, make_env, make_ppo
 
+EXPERT_STREAM = 2_000_003
+"""Second word of the expert sampler's seed sequence (after the run seed)."""
 DISC_COLUMNS = ["disc_loss", "disc_acc", "disc_acc_expert", "disc_acc_gen", "disc_entropy", "gen_disc_reward"]
 
 
@@ -63,18 +69,22 @@ def train_gail(cfg: TrainConfig, demonstrations: Demonstrations, *, backend: Sim
 
     runner = RoundRunner(cfg=cfg, files=files, model=model, env=env, columns=DISC_COLUMNS, progress=progress)
     extra = runner.restore(lambda path: PPO.load(path, env=env, device="cpu"))
-    if extra:
-        net.load_state_dict(extra["disc"])
     logger = imit_logger.configure(str(files.tensorboard / "imitation"), ["tensorboard"])
     gail = GAIL(demonstrations=list(demonstrations.trajectories), demo_batch_size=batch, venv=env,
                 gen_algo=runner.model, reward_net=net, n_disc_updates_per_round=cfg.disc_updates,
                 gen_train_timesteps=cfg.round_timesteps, disc_opt_kwargs={"lr": cfg.disc_lr}, custom_logger=logger,
                 allow_variable_horizon=False, init_tensorboard=False)
+    expert = ExpertBatches(demonstrations.trajectories, batch_size=batch, seed=cfg.seed)
+    gail._endless_expert_iterator = expert  # imitation's DataLoader iterator cannot be checkpointed
     if extra:
+        net.load_state_dict(extra["disc"])
         gail._disc_opt.load_state_dict(extra["disc_opt"])
         gail._disc_step, gail._global_step = extra["disc_step"], extra["global_step"]
+        if "expert" in extra:
+            expert.set_state(extra["expert"])
     runner.extra_state = lambda: {"disc": net.state_dict(), "disc_opt": gail._disc_opt.state_dict(),
-                                  "disc_step": gail._disc_step, "global_step": gail._global_step}
+                                  "disc_step": gail._disc_step, "global_step": gail._global_step,
+                                  "expert": expert.state()}
 
     def train_round() -> dict:
         gail.train_gen(cfg.round_timesteps)
@@ -92,6 +102,50 @@ def train_gail(cfg: TrainConfig, demonstrations: Demonstrations, *, backend: Sim
         return runner.run(train_round)
     finally:
         env.close()
+
+
+class ExpertBatches:
+    """Endless batches of expert transitions in shuffled epochs, with a state to checkpoint.
+
+    What imitation's demonstration ``DataLoader(shuffle=True, drop_last=True)`` yields
+    (``obs``, ``acts``, ``next_obs``, ``dones`` of ``batch_size`` transitions), drawn
+    from its own generator: each epoch is a permutation of all transitions, cut into
+    whole batches (the remainder is dropped).
+
+    Args:
+        trajectories: the expert trajectories.
+        batch_size: transitions per batch (at most their number).
+        seed: the run seed (the generator is ``SeedSequence([seed, EXPERT_STREAM])``).
+    """
+
+    def __init__(self, trajectories, *, batch_size: int, seed: int):
+        flat = flatten_trajectories(list(trajectories))
+        self._data = {"obs": flat.obs, "acts": flat.acts, "next_obs": flat.next_obs, "dones": flat.dones}
+        if not 1 <= batch_size <= len(flat):
+            raise ValueError(f"demo_batch_size: {batch_size} is not in [1, {len(flat)} expert transitions]")
+        self.batch_size = int(batch_size)
+        self._rng = np.random.default_rng(np.random.SeedSequence([int(seed), EXPERT_STREAM]))
+        self._order = np.zeros(0, dtype=np.int64)
+        self._next = 0
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> dict[str, np.ndarray]:
+        if self._next + self.batch_size > len(self._order):
+            self._order = self._rng.permutation(len(self._data["obs"]))
+            self._next = 0
+        idx = self._order[self._next:self._next + self.batch_size]
+        self._next += self.batch_size
+        return {k: v[idx] for k, v in self._data.items()}
+
+    def state(self) -> dict:
+        """The generator's state, the current epoch's order and the position in it."""
+        return {"rng": copy.deepcopy(self._rng.bit_generator.state), "order": self._order.copy(), "next": self._next}
+
+    def set_state(self, state: dict) -> None:
+        self._rng.bit_generator.state = state["rng"]
+        self._order, self._next = np.asarray(state["order"], dtype=np.int64), int(state["next"])
 
 
 def write_demonstration_info(files: RunFiles, demos: Demonstrations) -> None:

@@ -11,8 +11,14 @@ import contextlib
 import signal
 import subprocess
 import sys
+import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+
+from swarm_bags.trajectories import load_demonstration
+from swarm_sim_node.arena import arena_to_json
+
+from .swarm_task import is_bag
 
 
 def lockstep_command(name: str, *, envs: int, robots: int, arena_file: str | Path, physics_dt: float = 0.1,
@@ -27,9 +33,18 @@ def lockstep_command(name: str, *, envs: int, robots: int, arena_file: str | Pat
 @contextlib.contextmanager
 def lockstep_nodes(shards: Sequence[int], *, robots: int, arena_file: str | Path, physics_dt: float = 0.1,
                    control_period: float = 1.0, prefix: str = "lockstep") -> Iterator[list[str]]:
-    """Run one lock-step node per entry of ``shards`` (its env count); yields their names; stops them after."""
+    """Run one lock-step node per entry of ``shards`` (its env count); yields their names; stops them after.
+
+    ``arena_file`` may also be a demonstration bag (see :func:`gail_trainer.swarm_task.mission_arena`).
+    """
     names = [f"{prefix}_{k}" for k in range(len(shards))]
     procs = []
+    scratch = contextlib.ExitStack()
+    if is_bag(arena_file):  # the arena a demonstration was recorded in, as a file for the nodes
+        folder = Path(scratch.enter_context(tempfile.TemporaryDirectory(prefix="swarmgail-arena-")))
+        arena = load_demonstration(arena_file).session.arena_object()
+        arena_file = folder / "arena.json"
+        arena_file.write_text(arena_to_json(arena))
     try:
         for name, envs in zip(names, shards):
             procs.append(subprocess.Popen(lockstep_command(name, envs=envs, robots=robots, arena_file=arena_file,
@@ -45,3 +60,4 @@ def lockstep_nodes(shards: Sequence[int], *, robots: int, arena_file: str | Path
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+        scratch.close()

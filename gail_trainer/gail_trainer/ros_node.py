@@ -12,7 +12,8 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .config import add_config_arguments, config_from_args
+from .config import add_config_arguments, config_from_args, explicit_fields
+from .demonstrations import fit_to_demonstrations
 from .lockstep_client import NODE_NAME
 from .train import train
 
@@ -29,8 +30,8 @@ def main(args=None) -> int:
     ns = parser.parse_args(argv)
     ns.sim = "ros"
     try:
-        cfg = config_from_args(ns)
-    except ValueError as exc:
+        cfg = fit_to_demonstrations(config_from_args(ns), given=explicit_fields(ns))
+    except (FileNotFoundError, ValueError) as exc:
         parser.error(str(exc))
     try:
         with rclpy.init(args=args):

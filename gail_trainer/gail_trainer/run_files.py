@@ -8,12 +8,38 @@ Layout of ``runs/NAME/``::
     tb/                      TensorBoard event files
     snapshots/policy_XXX.*   exported policies: 000 = initial, then ``snapshots`` evenly spaced, the last = final
     checkpoint/latest.json   the round the newest complete checkpoint resumes at
-    checkpoint/round_NNNNN/  PPO model (with optimiser), discriminator and RNG state
+    checkpoint/round_NNNNN/  ppo.zip and trainer.pt: everything the rest of the run depends on (below)
     policy.npz, policy.json  the final policy (numpy runtime format)
 
 A checkpoint is written with every snapshot; ``latest.json`` is replaced
 atomically after the checkpoint's files are complete, so an interruption at any
 moment leaves the previous checkpoint usable.
+
+A checkpoint is taken between rounds (rounds are whole episodes) and holds all
+that the rest of the run depends on, so that a resumed run writes the same
+snapshots, ``rounds.csv`` (but its wall-clock ``seconds``) and final policy as the
+uninterrupted run, bit for bit:
+
+* ``ppo.zip`` (SB3 ``PPO.save``): policy and value weights, their Adam state, and
+  SB3's counters (``num_timesteps``, ``_n_updates``, episode info buffer). Its
+  rollout buffer, last observation and episode starts are not saved: every round
+  starts with an empty buffer and a fresh episode, which the resumed run re-creates
+  by resetting the env.
+* ``trainer.pt`` (``torch.save`` of a dict, format :data:`CHECKPOINT_FORMAT`):
+  ``round``; ``elapsed`` (training seconds so far); ``rng``: the torch, numpy and
+  Python global generators and the model's action/observation space generators;
+  ``env``: ``{"seed", "episode"}``, the episode in progress, which had just begun
+  (its reset is a function of ``episode_seed(seed, episode)`` alone, so the
+  resumed run restarts it in the same state); ``extra``: the algorithm's state;
+  for GAIL ``disc`` (discriminator weights with its running input normalisation),
+  ``disc_opt`` (its Adam state), imitation's ``disc_step`` and ``global_step``
+  counters, and ``expert`` (the expert batch sampler's generator, epoch order and
+  position, see :class:`gail_trainer.gail.ExpertBatches`). imitation's generator
+  replay buffer is not saved: it holds one round of samples and every round
+  replaces all of them before the discriminator samples from it.
+
+Format 1 (``torch_rng``, ``numpy_rng``, ``episode``) is still read; a run resumed
+from it continues, but not bit for bit.
 """
 from __future__ import annotations
 
@@ -28,6 +54,8 @@ import numpy as np
 
 from .config import TrainConfig
 
+CHECKPOINT_FORMAT = 2
+"""Version of ``trainer.pt``."""
 RESUMABLE_CHANGES = frozenset({"sim", "sim_nodes", "ros_timeout", "torch_threads"})
 """Fields a resumed run may change: they do not change the results (same seed, same trajectories)."""
 

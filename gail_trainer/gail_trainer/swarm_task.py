@@ -16,7 +16,7 @@ import numpy as np
 from feature_aggregator.features import BOUNDS, SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from swarm_sim_node.missions import MISSIONS
-from swarm_sim_node.arena import Arena, load_arena
+from swarm_sim_node.arena import Arena, ArenaError, load_arena
 
 from .sim_backend import SimBackend
 
@@ -33,14 +33,36 @@ def default_arena_path(mission: str) -> Path:
 
 
 def mission_arena(mission: str, arena: str | Path | None = None) -> Arena:
-    """Load the arena file ``arena`` (default: the mission's shipped arena) and check its mission."""
+    """Load the arena ``arena`` (default: the mission's shipped arena) and check its mission.
+
+    ``arena`` is an arena file, or a demonstration bag (directory or ``.mcap`` file) whose
+    session's arena is meant (as ``swarmgail train`` records when it takes the arena from
+    the bags). Every error names the path.
+    """
     path = Path(arena) if arena else default_arena_path(mission)
+    if is_bag(path):
+        return _bag_arena(path, mission)
     if not path.is_file():
         raise FileNotFoundError(f"arena: no arena file {path} for mission {mission!r}")
-    loaded = load_arena(path)
+    try:
+        loaded = load_arena(path)
+    except ArenaError as exc:
+        raise ArenaError("arena", str(exc) if str(path) in str(exc) else f"{path}: {exc}") from None
     if loaded.mission != mission:
         raise ValueError(f"arena: {path} is an arena for mission {loaded.mission!r}, not {mission!r}")
     return loaded
+
+
+def is_bag(path: str | Path) -> bool:
+    """Whether ``path`` is a bag (a directory with ``metadata.yaml`` or an ``.mcap`` file) rather than an arena file."""
+    path = Path(path)
+    return (path / "metadata.yaml").is_file() or (path.suffix == ".mcap" and path.is_file())
+
+
+def _bag_arena(path: Path, mission: str) -> Arena:
+    from swarm_bags.trajectories import load_demonstration
+
+    return load_demonstration(path, mission=mission).session.arena_object()
 
 
 def episode_steps(episode_seconds: float, control_period: float) -> int:

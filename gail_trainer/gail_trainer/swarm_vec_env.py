@@ -105,6 +105,27 @@ class SwarmVecEnv(VecEnv):
 
     # --------------------------------------------------------------- helpers
 
+    def run_state(self) -> dict[str, int]:
+        """Where the run is: its seed and the episode in progress, which must have just started.
+
+        A resumed run (:meth:`set_run_state`, then SB3's reset) restarts that episode
+        from its seed, which re-creates exactly the state the uninterrupted run had:
+        a reset is a function of its seed alone.
+        """
+        if self.task.t != 0 or self.episodes == 0:
+            raise RuntimeError(f"the run state is defined between episodes only (step {self.task.t} of episode "
+                               f"{self.episodes - 1})")
+        return {"seed": self._seed, "episode": self.episodes - 1}
+
+    def set_run_state(self, state: dict[str, int]) -> None:
+        """Continue at ``state`` (from :meth:`run_state`): the next reset restarts its episode.
+
+        Clears a seed SB3 set (``seed()`` when it loads a model), which would restart
+        the episode count at 0.
+        """
+        self._seed, self.episodes = int(state["seed"]), int(state["episode"])
+        self._reset_seeds()
+
     def pop_returns(self) -> list[float]:
         """Mission returns of the episodes finished since the last call (one per env and episode)."""
         out, self.completed_returns = self.completed_returns, []

@@ -8,7 +8,9 @@ with each, and on a restart resumes at the newest checkpoint.
 """
 from __future__ import annotations
 
+import copy
 import json
+import random
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -21,7 +23,7 @@ from tqdm import tqdm
 from .config import TrainConfig
 from .export import export_policy
 from .networks import policy_kwargs
-from .run_files import RoundLog, RunFiles, snapshot_rounds
+from .run_files import CHECKPOINT_FORMAT, RoundLog, RunFiles, snapshot_rounds
 from .sim_backend import LocalSim, SimBackend
 from .swarm_task import SwarmTask, mission_arena
 from .swarm_vec_env import SwarmVecEnv
@@ -61,8 +63,32 @@ def snapshot_metadata(cfg: TrainConfig, index: int, round_: int, timesteps: int)
             "round": round_, "timesteps": timesteps}
 
 
+def rng_state(model: PPO) -> dict:
+    """Every random generator a run draws from: torch, numpy and Python's global ones, and the action space's.
+
+    (SB3 seeds the model's action space; its observation space is never seeded nor drawn from.)
+    """
+    return {"torch": th.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate(),
+            "action_space": copy.deepcopy(model.action_space.np_random.bit_generator.state)}
+
+
+def set_rng_state(model: PPO, state: Mapping) -> None:
+    """Restore what :func:`rng_state` saved."""
+    th.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["python"])
+    model.action_space.np_random.bit_generator.state = state["action_space"]
+
+
 class RoundRunner:
     """Runs rounds ``start..cfg.rounds`` with snapshots, checkpoints, a CSV/TensorBoard log and a progress bar.
+
+    A resumed run continues bit for bit as the uninterrupted one would have: the
+    checkpoint (see :mod:`.run_files`) holds the model with its optimiser and SB3
+    counters, every random generator (:func:`rng_state`), the env's episode position
+    and the ``extra_state`` of the algorithm. The generators and the env are restored
+    at the start of :meth:`run`, after everything has been built (building a model
+    or a GAIL trainer draws random numbers).
 
     Args:
         cfg: the run's configuration.
@@ -80,7 +106,7 @@ class RoundRunner:
         self.extra_state = extra_state
         self.schedule = snapshot_rounds(cfg.rounds, cfg.snapshots)
         self.start_round = 0
-        self._resume_episode: int | None = None
+        self._resume: dict | None = None
         self.elapsed = 0.0
         self.columns = ["timesteps", "seconds", "mission_return_mean", "mission_return_std", *columns]
         self.progress = progress
@@ -88,26 +114,36 @@ class RoundRunner:
     # ------------------------------------------------------------ checkpoints
 
     def restore(self, model_loader: Callable[[Path], PPO]) -> dict:
-        """Load the newest checkpoint if there is one; returns its extra state ({} if none)."""
+        """Load the newest checkpoint's model if there is one; returns its extra state ({} if none).
+
+        The random generators and the env position are restored when :meth:`run` starts.
+        """
         latest = self.files.latest_checkpoint()
         if latest is None:
             return {}
         self.start_round, path = latest
         self.model = model_loader(path / "ppo.zip")
-        state = th.load(path / "trainer.pt", weights_only=False)
-        th.set_rng_state(state["torch_rng"])
-        np.random.set_state(state["numpy_rng"])
-        self._resume_episode = int(state["episode"])
-        self.elapsed = float(state["elapsed"])
-        return state.get("extra", {})
+        self._resume = th.load(path / "trainer.pt", weights_only=False)
+        self.elapsed = float(self._resume["elapsed"])
+        return self._resume.get("extra", {})
 
     def checkpoint(self, round_: int) -> None:
         path = self.files.checkpoint_dir(round_)
         path.mkdir(parents=True, exist_ok=True)
         self.model.save(path / "ppo.zip")
-        th.save({"torch_rng": th.get_rng_state(), "numpy_rng": np.random.get_state(), "episode": self.env.episodes - 1,
-                 "elapsed": self.elapsed, "round": round_, "extra": self.extra_state()}, path / "trainer.pt")
+        th.save({"format": CHECKPOINT_FORMAT, "round": round_, "elapsed": self.elapsed, "rng": rng_state(self.model),
+                 "env": self.env.run_state(), "extra": self.extra_state()}, path / "trainer.pt")
         self.files.commit_checkpoint(round_)
+
+    def _continue(self) -> None:
+        state = self._resume
+        if "rng" in state:
+            set_rng_state(self.model, state["rng"])
+            self.env.set_run_state(state["env"])
+        else:  # a checkpoint of format 1: global torch and numpy generators, the episode in progress
+            th.set_rng_state(state["torch_rng"])
+            np.random.set_state(state["numpy_rng"])
+            self.env.set_run_state({"seed": self.cfg.seed, "episode": int(state["episode"])})
 
     def snapshot(self, index: int, round_: int) -> Path:
         meta = snapshot_metadata(self.cfg, index, round_, int(self.model.num_timesteps))
@@ -120,8 +156,8 @@ class RoundRunner:
         cfg, files = self.cfg, self.files
         if self.start_round == 0:
             self.snapshot(0, 0)
-        if self._resume_episode is not None:  # the episode in progress at the checkpoint restarts
-            self.env.episodes = self._resume_episode
+        if self._resume is not None:
+            self._continue()
         log = RoundLog(files, columns=self.columns, start_round=self.start_round)
         bar = tqdm(total=cfg.rounds, initial=self.start_round, desc=f"{cfg.algo} {cfg.mission}", unit="round",
                    disable=not self.progress, dynamic_ncols=True)

@@ -8,7 +8,9 @@ Examples::
     swarmgail train ppo --mission full_speed --out runs/fs --sim ros --launch-sim-nodes 2
 
 Restarting the same command after an interruption resumes the run from its last
-snapshot. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
+snapshot, exactly as if it had not been interrupted. ``train gail`` takes the robots,
+control period, physics step and arena from the demonstration bags unless given; an
+option that contradicts a bag, or bags that contradict each other, are refused. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
 ``runs/NAME/config.json``.
 """
 from __future__ import annotations
@@ -17,7 +19,8 @@ import argparse
 import contextlib
 import sys
 
-from gail_trainer.config import add_config_arguments, config_from_args
+from gail_trainer.config import add_config_arguments, config_from_args, explicit_fields
+from gail_trainer.demonstrations import fit_to_demonstrations
 from gail_trainer.run_files import RunConflict
 
 from swarm_sim_node.workspace import REPO_ROOT
@@ -46,6 +49,11 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"swarmgail train {args.algo}: {exc}", file=sys.stderr)
         return 2
+    try:
+        cfg = fit_to_demonstrations(cfg, given=explicit_fields(args))
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
+        return 1
     launch = args.launch_sim_nodes
     if launch and cfg.sim != "ros":
         print("swarmgail train: --launch-sim-nodes needs --sim ros", file=sys.stderr)

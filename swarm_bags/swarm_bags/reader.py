@@ -213,6 +213,8 @@ class Bag:
 
     ``problems`` lists reasons the bag is not a complete, closed recording (each a
     one-line sentence); ``session_error`` says why the session could not be read.
+    ``path`` is the bag directory; ``given`` the path it was read from (the directory
+    or its ``.mcap`` file), which :attr:`name` shows in messages.
     """
 
     path: Path
@@ -223,6 +225,12 @@ class Bag:
     session: Session | None
     session_error: str | None
     problems: list[str]
+    given: Path | None = None
+
+    @property
+    def name(self) -> str:
+        """The bag as the user named it (directory or ``.mcap`` file), for messages."""
+        return str(self.given if self.given is not None else self.path)
 
     @property
     def complete(self) -> bool:
@@ -336,4 +344,4 @@ def read_bag(path: str | Path) -> Bag:
             problems.append(f"metadata.yaml lists {listed} messages but the file holds {len(messages)}")
     session, session_error = _session_of(messages, meta)
     return Bag(path=bag_dir, file_path=file_path, metadata=meta, scan=scan, messages=messages, session=session,
-               session_error=session_error, problems=problems)
+               session_error=session_error, problems=problems, given=Path(path))

@@ -68,16 +68,16 @@ def load_demonstration(path: str | Path | Bag, *, mission: str | None = None, to
     bag = path if isinstance(path, Bag) else read_bag(path)
     if bag.problems:
         more = f" (and {len(bag.problems) - 1} more problems)" if len(bag.problems) > 1 else ""
-        raise BagError(f"{bag.path}: {bag.problems[0]}{more}")
+        raise BagError(f"{bag.name}: {bag.problems[0]}{more}")
     if bag.session is None:
-        raise BagError(f"{bag.path}: {bag.session_error}")
+        raise BagError(f"{bag.name}: {bag.session_error}")
     if mission is not None and bag.session.mission != mission:
-        raise BagError(f"{bag.path}: recorded mission is {bag.session.mission!r}, not {mission!r}")
+        raise BagError(f"{bag.name}: recorded mission is {bag.session.mission!r}, not {mission!r}")
     if topics:
         counts = bag.counts()
         missing = [t for t in T.required_topics(bag.session.n_robots) if counts.get(t, 0) == 0]
         if missing:
-            raise BagError(f"{bag.path}: missing topics: {', '.join(missing)}")
+            raise BagError(f"{bag.name}: missing topics: {', '.join(missing)}")
     return bag
 
 
@@ -156,7 +156,7 @@ def _duration(bag: Bag) -> float:
         span = ((bag.end_time() or 0) - episode_start_ns(bag)) * 1e-9
     steps = int(np.floor(span / s.control_period + 1e-6))
     if steps < 1:
-        raise BagError(f"{bag.path}: the episode lasts {span:.2f} s, less than one control period "
+        raise BagError(f"{bag.name}: the episode lasts {span:.2f} s, less than one control period "
                        f"({s.control_period} s)")
     return steps * s.control_period
 
@@ -211,7 +211,7 @@ def _stamped(bag: Bag, topic: str, grid: np.ndarray, tol: int, read) -> np.ndarr
     msgs = [m.decode() for m in bag.on(topic)]
     stamps = np.array([msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec for msg in msgs], dtype=np.int64)
     if len(stamps) == 0:
-        raise BagError(f"{bag.path}: no messages on {topic}")
+        raise BagError(f"{bag.name}: no messages on {topic}")
     order = np.argsort(stamps, kind="stable")
     stamps = stamps[order]
     idx = np.clip(np.searchsorted(stamps, grid), 1, len(stamps) - 1) if len(stamps) > 1 else np.zeros(len(grid), int)
@@ -220,7 +220,7 @@ def _stamped(bag: Bag, topic: str, grid: np.ndarray, tol: int, read) -> np.ndarr
     far = np.abs(stamps[idx] - grid) > tol
     if far.any():
         k = int(np.flatnonzero(far)[0])
-        raise BagError(f"{bag.path}: {topic} has no message stamped {grid[k] * 1e-9:.3f} s "
+        raise BagError(f"{bag.name}: {topic} has no message stamped {grid[k] * 1e-9:.3f} s "
                        f"(nearest {stamps[idx[k]] * 1e-9:.3f} s)")
     return np.array([read(msgs[order[i]]) for i in idx])
 
@@ -236,7 +236,7 @@ def _last_by(times: np.ndarray, values: list, at: np.ndarray, window: int, what:
     stale = (idx < 0) | (times[np.maximum(idx, 0)] <= at - window) if len(times) else np.ones(len(at), bool)
     if stale.any():
         k = int(np.flatnonzero(stale)[0])
-        raise BagError(f"{bag.path}: no {what} received in the {window * 1e-9:g} s before {at[k] * 1e-9:.3f} s")
+        raise BagError(f"{bag.name}: no {what} received in the {window * 1e-9:g} s before {at[k] * 1e-9:.3f} s")
     return [values[i] for i in idx]
 
 
@@ -260,7 +260,7 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
     end = min(t0 + int(round(_duration(bag) * 1e9)), last_pose)
     n_steps = int((end - t0) // cp)
     if n_steps < 1:
-        raise BagError(f"{bag.path}: the poses cover less than one control period after the episode start")
+        raise BagError(f"{bag.name}: the poses cover less than one control period after the episode start")
     grid = t0 + cp * np.arange(n_steps + 1, dtype=np.int64)
 
     pos = np.empty((n_steps + 1, n, 2))
@@ -290,7 +290,7 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
     times, values = _logged(bag, T.FEATURES, lambda m: np.asarray(m.data, dtype=np.float64))
     features = np.array(_last_by(times, values, grid + cp // 2, cp, "features", bag))
     if features.ndim != 2 or features.shape[1] != 23:
-        raise BagError(f"{bag.path}: {T.FEATURES} holds {features.shape[-1]} values per message, not 23")
+        raise BagError(f"{bag.name}: {T.FEATURES} holds {features.shape[-1]} values per message, not 23")
     times, values = _logged(bag, T.REWARD, lambda m: float(m.data))
     rewards = np.array(_last_by(times, values, grid[1:] + cp // 2, cp, "reward", bag))
     return Rollout(obs=obs[:, None], features=features[:, None], acts=acts[:, None], rewards=rewards[:, None],

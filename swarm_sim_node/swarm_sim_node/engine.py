@@ -143,6 +143,7 @@ class SwarmSim:
         self._pairs = None
         if env_mask is None:
             self.time = 0.0
+            self._steps = 0
 
     def _set_theta(self, envs, theta: np.ndarray) -> None:
         self._theta[:, envs] = theta
