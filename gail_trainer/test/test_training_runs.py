@@ -1,16 +1,15 @@
 """Training runs through the real CLI: bag -> GAIL -> exported policy -> evaluation; PPO -> bags -> GAIL; resume."""
 import csv
 import json
-import os
-import signal
-import subprocess
+import shutil
 import sys
-import time
 
 import numpy as np
+import torch
 
 from gail_trainer.config import TrainConfig
 from gail_trainer.evaluation import read_csv
+from gail_trainer.run_comparison import compare_runs, kill_at_checkpoint
 from gail_trainer.run_files import RunFiles
 from swarmgail.cli import main as swarmgail
 from turtlebot_controller.policy_runtime import load_policy
@@ -75,36 +74,60 @@ def test_ppo_rollouts_are_bags_that_gail_takes_like_demonstrations(tmp_path):
     assert np.allclose(evaluate_policy(ppo / "policy.npz", cfg, demos["seeds"]), demos["returns"], atol=1e-4)
 
 
-def test_an_interrupted_run_resumes_from_its_last_snapshot(demo_bag, tmp_path):
-    out = tmp_path / "resume"
-    args = ["train", "gail", "--mission", "full_speed", "--demos", str(demo_bag), "--out", str(out), "--timesteps",
-            str(612 * 24), "--envs", "4", "--snapshots", "24", "--demo-batch-size", "128", "--no-progress"]
-    files = RunFiles(out)
-    proc = subprocess.Popen([sys.executable, "-m", "swarmgail.cli", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 120
-        while (files.latest_checkpoint() or (0,))[0] < 3:
-            assert proc.poll() is None and time.monotonic() < deadline, "the run ended before it was interrupted"
-            time.sleep(0.02)
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    resume_at = files.latest_checkpoint()[0]
-    assert 3 <= resume_at < 24
-    first = files.snapshot(1).read_bytes()
-    mtime = os.stat(files.snapshot(1)).st_mtime_ns
+def killed_and_resumed(args: list[str], out, *, after_round: int) -> int:
+    """SIGKILL ``swarmgail train ... --out out`` once checkpoint ``after_round`` is complete, then rerun it; the round it
+    resumed at."""
+    command = [sys.executable, "-m", "swarmgail.cli", *args, "--out", str(out)]
+    resumed_at = kill_at_checkpoint(command, out, after_round=after_round, timeout=240)
+    assert swarmgail([*args, "--out", str(out)]) == 0
+    return resumed_at
 
-    assert swarmgail(args) == 0
+
+def test_a_killed_gail_run_resumes_into_the_uninterrupted_run(demo_bag, tmp_path):
+    args = ["train", "gail", "--mission", "full_speed", "--demos", str(demo_bag), "--timesteps", str(306 * 6),
+            "--envs", "2", "--snapshots", "6", "--demo-batch-size", "128", "--seed", "3", "--no-progress"]
+    assert swarmgail([*args, "--out", str(tmp_path / "whole")]) == 0
+    files = RunFiles(tmp_path / "resumed")
+    resumed_at = killed_and_resumed(args, files.root, after_round=2)
+    assert 2 <= resumed_at < 6
     log = rounds(files)
-    assert [int(r["round"]) for r in log] == list(range(24))  # each round once: continued, not started over
-    assert [int(r["timesteps"]) for r in log] == [612 * (k + 1) for k in range(24)]
-    assert files.snapshot(1).read_bytes() == first and os.stat(files.snapshot(1)).st_mtime_ns == mtime
-    assert files.snapshot_indices() == list(range(25))
-    assert load_policy(files.policy).metadata["round"] == 24
+    assert [int(r["round"]) for r in log] == list(range(6))  # each round once: continued, not started over
+    assert [int(r["timesteps"]) for r in log] == [306 * (k + 1) for k in range(6)]
+    assert files.snapshot_indices() == list(range(7)) and load_policy(files.policy).metadata["round"] == 6
+
+    diff = compare_runs(tmp_path / "whole", files.root)
+    assert diff.snapshots == 7 and diff.identical, diff  # snapshots, rounds.csv and the final state, bit for bit
+
+    # the comparison sees one changed weight, round or state entry
+    shutil.copytree(files.root, tmp_path / "changed")
+    changed = RunFiles(tmp_path / "changed")
+    weights = dict(np.load(changed.snapshot(5)))
+    weights["bias_0"][3] += 1e-6
+    np.savez(changed.snapshot(5), **weights)
+    log[2]["mission_return_mean"] = str(float(log[2]["mission_return_mean"]) + 1e-3)
+    with open(changed.rounds_csv, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(log[0]))
+        writer.writeheader()
+        writer.writerows(log)
+    state_file = changed.latest_checkpoint()[1] / "trainer.pt"
+    state = torch.load(state_file, weights_only=False)
+    state["extra"]["disc_step"] += 1
+    torch.save(state, state_file)
+    diff = compare_runs(files.root, changed.root)
+    assert diff.differing_snapshots == (5,) and 0 < diff.max_weight_difference < 1e-5
+    assert diff.differing_rounds == (2,) and diff.state_differences == ("/trainer/extra/disc_step",)
 
     # the same directory with another configuration is refused, naming the difference
-    assert swarmgail([*args[:-1], "--seed", "9", "--no-progress"]) == 1
+    assert swarmgail([*args[:-1], "--seed", "9", "--no-progress", "--out", str(files.root)]) == 1
+
+
+def test_a_killed_ppo_run_resumes_into_the_uninterrupted_run(tmp_path):
+    args = ["train", "ppo", "--mission", "full_speed", "--timesteps", str(306 * 5), "--envs", "2", "--snapshots", "5",
+            "--eval-episodes", "1", "--no-progress"]
+    assert swarmgail([*args, "--out", str(tmp_path / "whole")]) == 0
+    assert 2 <= killed_and_resumed(args, tmp_path / "resumed", after_round=2) < 5
+    diff = compare_runs(tmp_path / "whole", tmp_path / "resumed")
+    assert diff.snapshots == 6 and diff.identical, diff
 
 
 def test_bad_options_are_named(tmp_path, capsys):
