@@ -46,7 +46,7 @@ class TrainConfig:
     demo_source: str = ""
     """Source of the demonstrations for the plots: human, scripted or ppo (empty: from the bags)."""
     arena: str = ""
-    """Arena file (empty: the mission's ros2_ws/config/arenas/<mission>.json)."""
+    """Arena file, or a demonstration bag recorded in it (empty: the mission's ros2_ws/config/arenas/<mission>.json; train gail: the bags')."""
     seed: int = 0
     """Seed of the policy, the discriminator and the training spawns (demonstrations replay from their bag's seed)."""
     timesteps: int = 1_000_000
@@ -54,13 +54,13 @@ class TrainConfig:
     envs: int = 64
     """Parallel environments (with --sim ros: in total over the lock-step nodes)."""
     robots: int = 3
-    """Robots per environment (paper: 3)."""
+    """Robots per environment (paper: 3; train gail: the bags')."""
     episode_seconds: float = 51.0
     """Episode length (s) (paper: 51)."""
     control_period: float = 1.0
-    """Control period (s) of the policy in simulation (paper: 1)."""
+    """Control period (s) of the policy in simulation (paper: 1; train gail: the bags')."""
     physics_dt: float = 0.1
-    """Physics integration step (s)."""
+    """Physics integration step (s) (train gail: the bags')."""
     sim: str = "inprocess"
     """Simulator backend: inprocess (fast) or ros (lock-step nodes driven by the gail_trainer node)."""
     sim_nodes: tuple[str, ...] = ("lockstep",)
