@@ -38,6 +38,11 @@ uninterrupted run, bit for bit:
   replay buffer is not saved: it holds one round of samples and every round
   replaces all of them before the discriminator samples from it.
 
+Not in a checkpoint, because a resumed run rebuilds them exactly: the
+demonstrations (re-executed from the bags with their recorded seeds, behaviours'
+generators included) and the simulator (every reset respawns from its seed, see
+``swarm_sim_node.engine.SwarmSim.reset``).
+
 Format 1 (``torch_rng``, ``numpy_rng``, ``episode``) is still read; a run resumed
 from it continues, but not bit for bit.
 """

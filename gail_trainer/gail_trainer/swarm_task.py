@@ -60,9 +60,13 @@ def is_bag(path: str | Path) -> bool:
 
 
 def _bag_arena(path: Path, mission: str) -> Arena:
+    from swarm_bags.errors import BagError
     from swarm_bags.trajectories import load_demonstration
 
-    return load_demonstration(path, mission=mission).session.arena_object()
+    try:
+        return load_demonstration(path, mission=mission).session.arena_object()
+    except BagError as exc:
+        raise ArenaError("arena", str(exc)) from None
 
 
 def episode_steps(episode_seconds: float, control_period: float) -> int:

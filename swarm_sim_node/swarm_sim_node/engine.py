@@ -130,7 +130,11 @@ class SwarmSim:
         return self._bumper.T
 
     def reset(self, seed: int | None = None, env_mask: np.ndarray | None = None) -> None:
-        """Respawn robots (all envs, or those where ``env_mask`` (E,) is true), commands zeroed."""
+        """Respawn robots (all envs, or those where ``env_mask`` (E,) is true), commands zeroed.
+
+        A full reset with a seed leaves no trace of earlier episodes (time and the heading
+        re-wrap count restart), so what follows depends on the seed alone.
+        """
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         envs = np.arange(self.n_envs) if env_mask is None else np.flatnonzero(env_mask_array(env_mask, self.n_envs))

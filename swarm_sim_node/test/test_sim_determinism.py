@@ -42,6 +42,18 @@ def test_reset_with_a_seed_replays_the_spawn():
     assert sim.time == 0.0 and not sim.cmd.any() and not sim.speed.any() and not sim.bumper.any()
 
 
+def test_an_episode_after_a_full_reset_does_not_depend_on_the_earlier_ones():
+    """What a resumed training run relies on: episode k started by reset(seed) in a used simulator is bit for bit
+    episode k in a fresh one (the internal heading re-wrap happens every 16 physics steps counted from the reset)."""
+    arena = shipped_arena("foraging")
+    used = SwarmSim(arena, n_envs=3, n_robots=3, seed=1)
+    trajectory(used, steps=7, seed=2)  # 70 physics steps: not a multiple of the re-wrap period
+    used.reset(seed=5)
+    fresh = SwarmSim(arena, n_envs=3, n_robots=3, seed=5)
+    a, b = trajectory(used, steps=40, seed=3), trajectory(fresh, steps=40, seed=3)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
 @pytest.mark.parametrize("as_indices", [False, True])
 def test_reset_with_env_mask_respawns_only_those_envs(as_indices):
     sim = SwarmSim(shipped_arena("aggregation"), n_envs=5, n_robots=3, seed=2)
