@@ -17,11 +17,16 @@ import contextlib
 import signal
 import subprocess
 import sys
+import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from swarm_bags.trajectories import load_demonstration
+from swarm_sim_node.arena import arena_to_json
 from swarm_sim_node.domain import refuse_busy_domain
 from swarm_sim_node.processes import die_with_parent, reclaim_stale_segments
+
+from .swarm_task import is_bag
 
 
 def lockstep_command(name: str, *, envs: int, robots: int, arena_file: str | Path, physics_dt: float = 0.1,
@@ -40,7 +45,8 @@ def lockstep_nodes(shards: Sequence[int], *, robots: int, arena_file: str | Path
     """Run one lock-step node per entry of ``shards`` (its env count); yields their names; stops them after.
 
     Raises :class:`~swarm_sim_node.domain.DomainBusy` (``check_domain``) when nodes of these
-    names already run in the ROS domain.
+    names already run in the ROS domain. ``arena_file`` may also be a demonstration bag (see
+    :func:`gail_trainer.swarm_task.mission_arena`).
     """
     names = [f"{prefix}_{k}" for k in range(len(shards))]
     if check_domain:
@@ -49,6 +55,12 @@ def lockstep_nodes(shards: Sequence[int], *, robots: int, arena_file: str | Path
                            request_topics=[f"/{n}/request" for n in names])
     reclaim_stale_segments()
     procs = []
+    scratch = contextlib.ExitStack()
+    if is_bag(arena_file):  # the arena a demonstration was recorded in, as a file for the nodes
+        folder = Path(scratch.enter_context(tempfile.TemporaryDirectory(prefix="swarmgail-arena-")))
+        arena = load_demonstration(arena_file).session.arena_object()
+        arena_file = folder / "arena.json"
+        arena_file.write_text(arena_to_json(arena))
     try:
         for name, envs in zip(names, shards):
             procs.append(subprocess.Popen(lockstep_command(name, envs=envs, robots=robots, arena_file=arena_file,
@@ -65,3 +77,4 @@ def lockstep_nodes(shards: Sequence[int], *, robots: int, arena_file: str | Path
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+        scratch.close()

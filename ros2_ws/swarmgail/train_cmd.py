@@ -8,7 +8,10 @@ Examples::
     swarmgail train ppo --mission full_speed --out runs/fs --sim ros --launch-sim-nodes 2
 
 Restarting the same command after an interruption resumes the run from its last
-snapshot. ``--launch-sim-nodes K`` starts K local lock-step nodes (localhost discovery
+snapshot, exactly as if it had not been interrupted. ``train gail`` takes the robots,
+control period, physics step and arena from the demonstration bags unless given; an
+option that contradicts a bag, or bags that contradict each other, are refused.
+``--launch-sim-nodes K`` starts K local lock-step nodes (localhost discovery
 and the loopback-only FastDDS profile of :mod:`swarmgail.ros_env`, in the user's
 ROS_DOMAIN_ID); it exits 1 when nodes of their names already run in the domain, and the
 nodes die with the trainer. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
@@ -21,7 +24,8 @@ import contextlib
 import os
 import sys
 
-from gail_trainer.config import add_config_arguments, config_from_args
+from gail_trainer.config import add_config_arguments, config_from_args, explicit_fields
+from gail_trainer.demonstrations import fit_to_demonstrations
 from gail_trainer.run_files import RunConflict
 
 from swarm_sim_node.workspace import REPO_ROOT
@@ -52,6 +56,11 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         print(f"swarmgail train {args.algo}: {exc}", file=sys.stderr)
         return 2
+    try:
+        cfg = fit_to_demonstrations(cfg, given=explicit_fields(args))
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
+        return 1
     launch = args.launch_sim_nodes
     if launch and cfg.sim != "ros":
         print("swarmgail train: --launch-sim-nodes needs --sim ros", file=sys.stderr)
