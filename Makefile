@@ -6,7 +6,7 @@ PACKAGES := swarm_sim_node swarm_behaviors feature_aggregator swarm_bags gail_tr
 MISSION ?= foraging
 ROBOTS  ?= 3
 
-.PHONY: setup browser sim test test-all bench bench-setup clean
+.PHONY: setup browser sim test test-all bench bench-setup interfaces clean
 
 setup: $(STAMP)
 
@@ -25,10 +25,32 @@ browser:
 sim: $(STAMP)
 	.venv/bin/swarmgail sim --mission $(MISSION) --robots $(ROBOTS)
 
-test: $(STAMP) browser
+# Message packages the tests need under their real names (irobot_create_msgs' hazard messages),
+# generated from tests/interfaces with the pip ament_cmake/rosidl toolchain; conftest.py puts
+# build/interfaces/install on the paths. Never committed, never installed on a robot.
+IFACE_SRC   := $(wildcard tests/interfaces/*/CMakeLists.txt tests/interfaces/*/package.xml tests/interfaces/*/msg/*.msg)
+IFACE_STAMP := build/interfaces/install/.built
+
+interfaces: $(IFACE_STAMP)
+
+$(IFACE_STAMP): $(STAMP) requirements-interfaces.txt $(IFACE_SRC)
+	$(PIP) install -q -r requirements-interfaces.txt
+	rm -rf build/interfaces
+	for pkg in tests/interfaces/*/; do \
+	  name=$$(basename $$pkg); mkdir -p build/interfaces/build/$$name && \
+	  AMENT_PREFIX_PATH=$(CURDIR)/.venv cmake -S $$pkg -B build/interfaces/build/$$name -DBUILD_TESTING=OFF \
+	    -DCMAKE_PREFIX_PATH=$(CURDIR)/.venv -DPython3_EXECUTABLE=$(CURDIR)/$(PY) \
+	    -DCMAKE_INSTALL_PREFIX=$(CURDIR)/build/interfaces/install > build/interfaces/$$name.log && \
+	  cmake --build build/interfaces/build/$$name -j2 >> build/interfaces/$$name.log && \
+	  cmake --install build/interfaces/build/$$name >> build/interfaces/$$name.log || \
+	  { tail -30 build/interfaces/$$name.log; exit 1; }; \
+	done
+	touch $@
+
+test: $(STAMP) browser $(IFACE_STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
-test-all: $(STAMP) browser
+test-all: $(STAMP) browser $(IFACE_STAMP)
 	$(PY) -m pytest -q
 
 # VMAS, the simulator baseline, gets its own venv: it pulls the old `gym`, which breaks `imitation`.

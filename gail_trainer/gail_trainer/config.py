@@ -101,6 +101,8 @@ class TrainConfig:
     """Expert (and as many generator) samples per discriminator update."""
     torch_threads: int = 1
     """Torch intra-op threads (the simulator and the networks are small)."""
+    protection: bool = False
+    """Model the real robots' hardware protection layer in the simulator (swarm_sim_node.protection)."""
 
     def __post_init__(self) -> None:
         self.demos = _as_tuple(self.demos, str)
@@ -227,13 +229,22 @@ def add_config_arguments(parser: argparse.ArgumentParser, *, algo: str, skip: tu
             continue
         kind = hints[f.name]
         default = getattr(defaults, f.name)
+        help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {_shown(default)})")
+        if kind is bool:
+            parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, action=argparse.BooleanOptionalAction,
+                                default=None, help=help_text)
+            continue
         conv = str if typing.get_origin(kind) is tuple else kind
-        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-        help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {shown})")
         metavar = "LIST" if conv is str and kind is not str else {int: "N", float: "X"}.get(kind, f.name.upper())
         parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=conv, required=f.name in required,
                             default=None, help=help_text, metavar=metavar)
     parser.set_defaults(algo=algo)
+
+
+def _shown(default) -> str:
+    if isinstance(default, bool):
+        return "on" if default else "off"
+    return ",".join(map(str, default)) if isinstance(default, tuple) else str(default)
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:

@@ -10,7 +10,9 @@ Policies are loaded from their exported files with
 ``turtlebot_controller.policy_runtime.load_policy`` (numpy only), deterministic. The
 first and final policies of a run are evaluated on the same spawn seeds: those of
 the demonstration rollouts when the run recorded them, else seeds derived from the
-run seed.
+run seed. Each run is evaluated with the hardware protection layer if it was trained
+with it (``TrainConfig.protection``), unless ``protection`` says otherwise: evaluating
+every run with it measures how policies fare behind the real robots' layer.
 """
 from __future__ import annotations
 
@@ -72,17 +74,20 @@ def evaluation_seeds(files: RunFiles, cfg: TrainConfig) -> tuple[int, ...]:
     return tuple(episode_seed(cfg.seed + EVAL_SEED_OFFSET, k) for k in range(cfg.eval_episodes))
 
 
-def evaluate_policy(path: str | Path, cfg: TrainConfig, seeds: Sequence[int]) -> np.ndarray:
-    """Mission returns (len(seeds),) of the exported policy at ``path``, one episode per seed."""
+def evaluate_policy(path: str | Path, cfg: TrainConfig, seeds: Sequence[int],
+                    protection: bool | None = None) -> np.ndarray:
+    """Mission returns (len(seeds),) of the exported policy at ``path``, one episode per seed
+    (with the protection layer if ``protection``, default ``cfg.protection``)."""
     arena = mission_arena(cfg.mission, cfg.arena or None)
     rollout = run_policy(runtime_actor(load_policy(path)), arena=arena, seeds=seeds, n_robots=cfg.robots,
                          episode_seconds=cfg.episode_seconds, control_period=cfg.control_period,
-                         physics_dt=cfg.physics_dt)
+                         physics_dt=cfg.physics_dt, protection=cfg.protection if protection is None else protection)
     return rollout.returns
 
 
-def evaluate_run(run: str | Path) -> list[EvalRow]:
-    """Rows for the demonstrations (GAIL runs), the first (snapshot 0) and the final policy of ``run``."""
+def evaluate_run(run: str | Path, protection: bool | None = None) -> list[EvalRow]:
+    """Rows for the demonstrations (GAIL runs), the first (snapshot 0) and the final policy of ``run``
+    (policies with the protection layer if ``protection``, default: as the run was trained)."""
     files = RunFiles(run)
     if not files.config.is_file():
         raise FileNotFoundError(f"{run}: not a run directory (no config.json)")
@@ -98,8 +103,8 @@ def evaluate_run(run: str | Path) -> list[EvalRow]:
 
     if cfg.algo == "gail" and files.demonstrations.is_file():
         add("demonstration", json.loads(files.demonstrations.read_text())["returns"])
-    add("first", evaluate_policy(files.snapshot(0), cfg, seeds))
-    add("final", evaluate_policy(files.policy, cfg, seeds))
+    add("first", evaluate_policy(files.snapshot(0), cfg, seeds, protection))
+    add("final", evaluate_policy(files.policy, cfg, seeds, protection))
     return rows
 
 
@@ -188,8 +193,9 @@ def plot_violins(rows: Sequence[EvalRow], out_dir: str | Path) -> list[Path]:
     return paths
 
 
-def evaluate_runs(runs: Sequence[str | Path], out_dir: str | Path) -> tuple[list[EvalRow], list[Path]]:
-    """Evaluate every run; write ``returns.csv`` and the violin PNGs into ``out_dir``."""
-    rows = [row for run in runs for row in evaluate_run(run)]
+def evaluate_runs(runs: Sequence[str | Path], out_dir: str | Path,
+                  protection: bool | None = None) -> tuple[list[EvalRow], list[Path]]:
+    """Evaluate every run (see :func:`evaluate_run`); write ``returns.csv`` and the violin PNGs into ``out_dir``."""
+    rows = [row for run in runs for row in evaluate_run(run, protection)]
     paths = [write_csv(rows, Path(out_dir) / "returns.csv"), *plot_violins(rows, out_dir)]
     return rows, paths

@@ -42,11 +42,12 @@ class GailTrainerNode(Node):
         control_period: control period (s) every node must use.
         physics_dt: physics step (s) every node must use.
         mission: the mission every node's arena must be for (None: not checked).
+        protection: whether every node must model the hardware protection layer.
         timeout: seconds to wait for discovery and for each reply.
     """
 
     def __init__(self, *, sim_nodes: Sequence[str], n_robots: int, control_period: float, physics_dt: float = 0.1,
-                 mission: str | None = None, timeout: float = 20.0):
+                 mission: str | None = None, protection: bool = False, timeout: float = 20.0):
         super().__init__(NODE_NAME)
         if not sim_nodes:
             raise ValueError("sim_nodes: name at least one lock-step node")
@@ -55,6 +56,7 @@ class GailTrainerNode(Node):
         self.n_robots = int(n_robots)
         self.control_period = float(control_period)
         self.physics_dt = float(physics_dt)
+        self.protection = bool(protection)
         self._closed = False
         self._info: dict[str, dict] = {}
         self._replies: dict[str, np.ndarray] = {}
@@ -101,6 +103,9 @@ class GailTrainerNode(Node):
                 problems.append(f"{p} steps {info.get('control_period')} s, not {self.control_period} s")
             if abs(float(info.get("physics_dt", -1)) - self.physics_dt) > 1e-9:
                 problems.append(f"{p} integrates {info.get('physics_dt')} s steps, not {self.physics_dt} s")
+            if bool(info.get("protection", False)) != self.protection:
+                problems.append(f"{p} runs {'with' if info.get('protection') else 'without'} the protection layer, "
+                                f"the configuration {'with' if self.protection else 'without'}")
             if mission is not None and info.get("mission") != mission:
                 problems.append(f"{p} simulates an arena for {info.get('mission')!r}, not {mission!r}")
         if problems:
@@ -168,7 +173,8 @@ def ros_backend(cfg) -> Iterator[GailTrainerNode]:
         rclpy.init()
     try:
         node = GailTrainerNode(sim_nodes=cfg.sim_nodes, n_robots=cfg.robots, control_period=cfg.control_period,
-                               physics_dt=cfg.physics_dt, mission=cfg.mission, timeout=cfg.ros_timeout)
+                               physics_dt=cfg.physics_dt, mission=cfg.mission, protection=cfg.protection,
+                               timeout=cfg.ros_timeout)
         try:
             yield node
         finally:

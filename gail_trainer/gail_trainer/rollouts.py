@@ -40,11 +40,14 @@ def sb3_actor(model, *, deterministic: bool = True) -> Actor:
 
 def run_policy(act: Actor, *, arena: Arena, seeds: Sequence[int], n_robots: int = 3,
                episode_seconds: float = EPISODE_SECONDS, control_period: float = 1.0,
-               physics_dt: float = 0.1) -> Rollout:
-    """Run one episode per seed with ``act``; env e spawns from ``seeds[e]`` as ``rollout_script`` does."""
+               physics_dt: float = 0.1, protection: bool = False) -> Rollout:
+    """Run one episode per seed with ``act``; env e spawns from ``seeds[e]`` as ``rollout_script`` does.
+
+    With ``protection`` the real robots' hardware protection layer filters the commands
+    every physics step (``acts`` stay the policy's commands)."""
     seeds = tuple(int(s) for s in seeds)
     backend = LocalSim(arena, shards=(len(seeds),), n_robots=n_robots, physics_dt=physics_dt,
-                       control_period=control_period)
+                       control_period=control_period, protection=protection)
     task = SwarmTask(mission=arena.mission, backend=backend, episode_seconds=episode_seconds, bounds=arena.bounds)
     local, feats = task.reset(env_seeds=seeds)
     p, th = backend.poses()

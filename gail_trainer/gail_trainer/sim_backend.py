@@ -55,17 +55,18 @@ class LocalSim:
         n_robots: robots per env.
         physics_dt: integration step (s).
         control_period: seconds per control step.
+        protection: model the real robots' hardware protection layer in every env.
     """
 
     def __init__(self, arena: Arena, *, shards: Sequence[int], n_robots: int, physics_dt: float = 0.1,
-                 control_period: float = 1.0):
+                 control_period: float = 1.0, protection: bool = False):
         if not shards or min(shards) < 1:
             raise ValueError(f"shards must list >= 1 envs each, got {shards}")
         self.shards = tuple(int(s) for s in shards)
         self.n_envs, self.n_robots = sum(self.shards), int(n_robots)
         self.control_period = float(control_period)
         self._sims = [LockstepSim(arena, n_envs=s, n_robots=n_robots, physics_dt=physics_dt,
-                                  control_period=control_period) for s in self.shards]
+                                  control_period=control_period, protection=protection) for s in self.shards]
         self._cuts = np.cumsum(self.shards)[:-1]
 
     def reset(self, seed: int) -> SimState:

@@ -31,7 +31,7 @@ def make_backend(cfg: TrainConfig) -> SimBackend:
     """The in-process backend of ``cfg`` (one shard of ``cfg.envs`` envs)."""
     arena = mission_arena(cfg.mission, cfg.arena or None)
     return LocalSim(arena, shards=(cfg.envs,), n_robots=cfg.robots, physics_dt=cfg.physics_dt,
-                    control_period=cfg.control_period)
+                    control_period=cfg.control_period, protection=cfg.protection)
 
 
 def make_env(cfg: TrainConfig, backend: SimBackend | None = None) -> SwarmVecEnv:

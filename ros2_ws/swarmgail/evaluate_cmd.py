@@ -17,13 +17,16 @@ import numpy as np
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("runs", nargs="+", metavar="RUN", help="run directories (runs/NAME)")
     parser.add_argument("--out", default="runs/evaluation", help="output directory (default: runs/evaluation)")
+    parser.add_argument("--protection", action=argparse.BooleanOptionalAction, default=None,
+                        help="evaluate with (or without) the real robots' hardware protection layer in the "
+                             "simulator (default: as each run was trained)")
 
 
 def run(args: argparse.Namespace) -> int:
     from gail_trainer.evaluation import evaluate_runs
 
     try:
-        rows, paths = evaluate_runs(args.runs, args.out)
+        rows, paths = evaluate_runs(args.runs, args.out, args.protection)
     except (FileNotFoundError, ValueError) as exc:
         print(f"swarmgail evaluate: {exc}", file=sys.stderr)
         return 1

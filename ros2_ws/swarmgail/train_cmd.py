@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
             shards = [cfg.envs // launch + (k < cfg.envs % launch) for k in range(launch)]
             names = stack.enter_context(lockstep_nodes(
                 shards, robots=cfg.robots, arena_file=cfg.arena or default_arena_path(cfg.mission),
-                physics_dt=cfg.physics_dt, control_period=cfg.control_period))
+                physics_dt=cfg.physics_dt, control_period=cfg.control_period, protection=cfg.protection))
             cfg.sim_nodes = tuple(names)
         try:
             policy = train(cfg, overwrite=args.overwrite, progress=not args.no_progress)

@@ -17,6 +17,14 @@ few rounds, the whole env), so bodies never overlap and never cross a wall. A ro
 whose proposed move penetrated anything gets its bumper latched until the next reading.
 Results do not depend on the batch size: env 0 of a 300-env batch is bit-identical to
 a 1-env run from the same state.
+
+With ``protection`` (a :class:`~swarm_sim_node.protection.HardwareProtection` of shape
+(E, N)), the real robots' protection layer stands between the held command and the
+wheels: before every physics step it looks at a scan of robots and walls
+(:func:`~swarm_sim_node.scan.cast_protection_scan`) and at the previous step's contact,
+and may replace the command by a turn in place (:attr:`SwarmSim.applied`). The
+controller node runs the same layer at its 10 Hz control rate; the default physics
+step of 0.1 s gives the simulator the same rate.
 """
 from __future__ import annotations
 
@@ -24,9 +32,11 @@ import numpy as np
 
 from swarm_sim_node.batch import env_mask_array
 from swarm_sim_node.arena import Arena, spawn_ok
+from swarm_sim_node.protection import HardwareProtection
 from swarm_sim_node.robot_model import (
     BLACK, GRAY, LIDAR_RANGE, N_SECTORS, RADIUS, SECTOR_WIDTH, V_MAX, WHITE, clamp_action,
 )
+from swarm_sim_node.scan import arena_segments, cast_protection_scan
 
 PROJECTION_ITERATIONS = 4
 REVERT_ROUNDS = 3
@@ -54,10 +64,12 @@ class SwarmSim:
         control_period: seconds one :meth:`step` advances (holding the command).
         seed: seed of the spawn placement; same seed, same trajectory.
         v_max: cap on the linear velocity (m/s), at most the robot's 0.31.
+        protection: the hardware protection layer, shaped (n_envs, n_robots); None = none.
     """
 
     def __init__(self, arena: Arena, *, n_envs: int = 1, n_robots: int = 3, physics_dt: float = 0.1,
-                 control_period: float = 1.0, seed: int | None = None, v_max: float = V_MAX):
+                 control_period: float = 1.0, seed: int | None = None, v_max: float = V_MAX,
+                 protection: HardwareProtection | None = None):
         if n_envs < 1 or n_robots < 1:
             raise ValueError(f"n_envs and n_robots must be >= 1, got {n_envs}, {n_robots}")
         if not physics_dt > 0 or not control_period >= physics_dt:
@@ -67,8 +79,12 @@ class SwarmSim:
         if min(v_max, V_MAX) * physics_dt >= 2 * RADIUS:
             raise ValueError(f"physics_dt {physics_dt} s is too long: a robot would move a body diameter "
                              f"({2 * RADIUS} m) in one step and could tunnel through walls and robots")
+        if protection is not None and protection.shape != (n_envs, n_robots):
+            raise ValueError(f"protection must be shaped ({n_envs}, {n_robots}), got {protection.shape}")
         arena.check_capacity(n_robots)
         self.arena = arena
+        self.protection = protection
+        self._segments = arena_segments(arena)
         self._spawn_points = arena.spawn_points()
         self.n_envs, self.n_robots = n_envs, n_robots
         self.physics_dt = float(physics_dt)
@@ -82,6 +98,8 @@ class SwarmSim:
         self._cmd = np.zeros((2, n, e))
         self._speed = np.zeros((n, e))
         self._bumper = np.zeros((n, e), dtype=bool)
+        self._contact = np.zeros((n, e), dtype=bool)
+        self._applied = self._cmd
         self._pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._steps = 0
         self.time = 0.0
@@ -120,6 +138,11 @@ class SwarmSim:
         return self._cmd.transpose(2, 1, 0)
 
     @property
+    def applied(self) -> np.ndarray:
+        """Commands (E,N,2) the last physics step integrated: the held ones, or the protection layer's."""
+        return self._applied.transpose(2, 1, 0)
+
+    @property
     def speed(self) -> np.ndarray:
         """Achieved forward speed (E,N) over the last physics step, m/s in [0, v_max]."""
         return self._speed.T
@@ -140,6 +163,11 @@ class SwarmSim:
         self._cmd[:, :, envs] = 0.0
         self._speed[:, envs] = 0.0
         self._bumper[:, envs] = False
+        self._contact[:, envs] = False
+        if self.protection is not None:
+            mask = np.zeros(self.n_envs, dtype=bool)
+            mask[envs] = True
+            self.protection.reset(np.broadcast_to(mask[:, None], self.protection.shape))
         self._pairs = None
         if env_mask is None:
             self.time = 0.0
@@ -221,7 +249,9 @@ class SwarmSim:
     def physics_step(self) -> None:
         """Integrate the held command for ``physics_dt`` and resolve collisions."""
         dt = self.physics_dt
-        theta = self._theta + dt * self._cmd[1]
+        cmd = self._cmd if self.protection is None else self._protect()
+        self._applied = cmd
+        theta = self._theta + dt * cmd[1]
         self._steps += 1
         if self._steps % WRAP_EVERY == 0:
             theta -= TWO_PI * np.floor((theta + np.pi) * (1.0 / TWO_PI))
@@ -231,13 +261,22 @@ class SwarmSim:
         self._sin32 = s32 = np.sin(theta32)
         self._cos = c = c32.astype(np.float64)
         self._sin = s = s32.astype(np.float64)
-        step = dt * self._cmd[0]
+        step = dt * cmd[0]
         old = self._xy
         x, y, contact = self._resolve(old[0] + step * c, old[1] + step * s, old)
         self._speed = np.minimum(np.maximum(((x - old[0]) * c + (y - old[1]) * s) * (1.0 / dt), 0.0), self.v_max)
         old[0], old[1] = x, y
         self._bumper |= contact
+        self._contact = contact
         self.time += dt
+
+    def _protect(self) -> np.ndarray:
+        """The command (2,N,E) the protection layer lets through for the current state."""
+        guard = self.protection
+        ranges, angle_min, inc = cast_protection_scan(self.pos, self.theta, self._segments,
+                                                      half_angle=guard.front_half_angle, range_max=guard.reach)
+        blocked, turn = guard.detect(ranges, angle_min, inc)
+        return guard.filter(self.cmd, bumper=self._contact.T, blocked=blocked, turn=turn).transpose(2, 1, 0)
 
     def _pairwise(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """dx, dy (N,N,E) = position of i minus position of j, and squared distance (inf on the diagonal)."""

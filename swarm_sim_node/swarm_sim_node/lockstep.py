@@ -26,6 +26,7 @@ import numpy as np
 
 from swarm_sim_node.arena import Arena
 from swarm_sim_node.engine import SwarmSim
+from swarm_sim_node.protection import HardwareProtection
 from swarm_sim_node.robot_model import OBS_DIM, OBS_LABELS
 
 OP_RESET, OP_STEP = 0, 1
@@ -79,12 +80,14 @@ class LockstepSim:
         n_robots: robots per env N.
         physics_dt: integration step (s).
         control_period: seconds one :meth:`step` advances.
+        protection: model the real robots' hardware protection layer (default settings).
     """
 
     def __init__(self, arena: Arena, *, n_envs: int, n_robots: int, physics_dt: float = 0.1,
-                 control_period: float = 1.0):
+                 control_period: float = 1.0, protection: bool = False):
+        guard = HardwareProtection(shape=(n_envs, n_robots)) if protection else None
         self.sim = SwarmSim(arena, n_envs=n_envs, n_robots=n_robots, physics_dt=physics_dt,
-                            control_period=control_period, seed=0)
+                            control_period=control_period, seed=0, protection=guard)
         self.n_envs, self.n_robots = n_envs, n_robots
 
     def state(self) -> SimState:

@@ -19,7 +19,8 @@ A malformed request is answered with an error reply (status 1) and logged with t
 reason; the simulation state is unchanged and the node keeps serving.
 
 Parameters: ``envs`` (E), ``robots`` (N), ``arena_file`` ("" = the empty 4 m x 4 m
-arena), ``physics_dt`` (s), ``control_period`` (s).
+arena), ``physics_dt`` (s), ``control_period`` (s), ``protection`` (model the real
+robots' hardware protection layer, :mod:`swarm_sim_node.protection`).
 """
 from __future__ import annotations
 
@@ -57,17 +58,18 @@ class LockstepNode(Node):
         arena_file = self.declare_parameter("arena_file", "").value
         physics_dt = self.declare_parameter("physics_dt", 0.1).value
         control_period = self.declare_parameter("control_period", 1.0).value
+        protection = bool(self.declare_parameter("protection", False).value)
         if envs < 1 or robots < 1:
             raise ValueError(f"envs and robots must be >= 1, got {envs} and {robots}")
         arena = load_arena(arena_file) if arena_file else Arena(mission="standing_still", name="empty")
         self.core = LockstepSim(arena, n_envs=envs, n_robots=robots, physics_dt=physics_dt,
-                                control_period=control_period)
+                                control_period=control_period, protection=protection)
         self._reply = self.create_publisher(Float64MultiArray, "~/reply", STREAM_QOS)
         info = self.create_publisher(String, "~/info", INFO_QOS)
         self.create_subscription(Float64MultiArray, "~/request", self._on_request, STREAM_QOS)
         info.publish(String(data=json.dumps({"envs": envs, "robots": robots, "mission": arena.mission,
                                              "arena": arena.name or arena_file, "physics_dt": physics_dt,
-                                             "control_period": control_period})))
+                                             "control_period": control_period, "protection": protection})))
         self._info = info
         self.get_logger().info(f"lock-step simulator: {envs} envs x {robots} robots of {arena.mission!r}, "
                                f"requests on {self.resolve_topic_name('~/request')}")

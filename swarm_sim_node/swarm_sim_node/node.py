@@ -29,7 +29,10 @@ Parameters (``ros2_ws/config/swarm_sim.yaml``): ``robots``, ``arena_file`` ("" =
 empty 4 m x 4 m arena), ``seed``, ``physics_dt`` (s), ``rate_factor`` (simulated seconds
 per wall second; 0 = as fast as possible; may be changed while running),
 ``publish_rate`` (Hz), ``cmd_timeout`` (s), ``cmd_vel_stamped``, ``scan_beams``,
-``scan_range_max`` (m), ``warn_period`` (s).
+``scan_range_max`` (m), ``warn_period`` (s), ``scan_walls`` (the scan also sees the
+arena's bounds and walls, as a real lidar does; default false, the reference tool's
+robots-only scan) and ``protection`` (every robot behind the real robots' hardware
+protection layer, :mod:`swarm_sim_node.protection`).
 """
 from __future__ import annotations
 
@@ -53,10 +56,11 @@ from std_srvs.srv import Trigger
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.engine import SwarmSim
+from swarm_sim_node.protection import HardwareProtection
 from swarm_sim_node.qos import publisher_events, subscription_events
 from swarm_sim_node.robot_model import V_MAX, W_MAX
 from swarm_sim_node.ros_messages import seconds_to_ns, split_ns, yaw_to_quaternion
-from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, beam_angles, cast_scan
+from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, arena_segments, beam_angles, cast_scan, cast_walls
 from swarm_sim_node.spin import run_node
 
 NODE_NAME = "swarm_sim"
@@ -81,11 +85,12 @@ class SwarmSimNode(Node):
         self._warn_period = p["warn_period"]
         self._beams = p["scan_beams"]
         self._range_max = p["scan_range_max"]
+        self._scan_walls = bool(p["scan_walls"])
+        self._protection = bool(p["protection"])
 
         self._arena_file = p["arena_file"]
         self._seed = p["seed"]
-        self.sim = SwarmSim(self._load_arena(self._arena_file), n_envs=1, n_robots=self.n_robots,
-                            physics_dt=self.physics_dt, seed=self._seed)
+        self.sim = self._make_sim(self._load_arena(self._arena_file), self._seed)
         self.steps = 0
         """Physics steps since the node started; the clock is ``steps * physics_dt``."""
         self.paused = False
@@ -117,7 +122,8 @@ class SwarmSimNode(Node):
             ("robots", 3, True), ("arena_file", "", False), ("seed", 0, False), ("physics_dt", 0.1, True),
             ("rate_factor", 1.0, False), ("publish_rate", 10.0, True), ("cmd_timeout", 0.5, False),
             ("cmd_vel_stamped", False, True), ("scan_beams", SCAN_BEAMS, True),
-            ("scan_range_max", SCAN_RANGE_MAX, True), ("warn_period", 5.0, False),
+            ("scan_range_max", SCAN_RANGE_MAX, True), ("warn_period", 5.0, False), ("scan_walls", False, True),
+            ("protection", False, True),
         ):
             values[name] = self.declare_parameter(name, default, READ_ONLY if read_only else None).value
         problems = [self._parameter_problem(name, value) for name, value in values.items()]
@@ -157,6 +163,11 @@ class SwarmSimNode(Node):
             elif p.name == "warn_period":
                 self._warn_period = float(p.value)
         return SetParametersResult(successful=True)
+
+    def _make_sim(self, arena: Arena, seed: int) -> SwarmSim:
+        guard = HardwareProtection(shape=(1, self.n_robots)) if self._protection else None
+        return SwarmSim(arena, n_envs=1, n_robots=self.n_robots, physics_dt=self.physics_dt, seed=seed,
+                        protection=guard)
 
     def _load_arena(self, path: str) -> Arena:
         return load_arena(path, self.n_robots) if path else DEFAULT_ARENA
@@ -255,10 +266,13 @@ class SwarmSimNode(Node):
         xs, ys = pos[:, 0].tolist(), pos[:, 1].tolist()
         qz, qw = (q.tolist() for q in yaw_to_quaternion(sim.theta[0]))
         speed = sim.speed[0].tolist()
-        turn = sim.cmd[0, :, 1].tolist()
+        turn = sim.applied[0, :, 1].tolist()
         bumper = sim.read_bumper()[0].tolist()
         color = sim.ground_color()[0].tolist()
         ranges = cast_scan(sim.pos, sim.theta, beams=self._beams, range_max=self._range_max)[0]
+        if self._scan_walls:
+            ranges = np.minimum(ranges, cast_walls(sim.pos, sim.theta, arena_segments(sim.arena), beams=self._beams,
+                                                   range_max=self._range_max)[0])
         for i in range(self.n_robots):
             odom = self._odom_msgs[i]
             odom.header.stamp = stamp
@@ -292,7 +306,7 @@ class SwarmSimNode(Node):
             response.success, response.message = False, f"reset refused, arena_file {path!r}: {exc}"
             self.get_logger().error(response.message)
             return response
-        self.sim = SwarmSim(arena, n_envs=1, n_robots=self.n_robots, physics_dt=self.physics_dt, seed=seed)
+        self.sim = self._make_sim(arena, seed)
         self._seed, self._arena_file = seed, path
         self.set_parameters([Parameter("seed", value=seed)])
         self._cmd[...] = 0.0

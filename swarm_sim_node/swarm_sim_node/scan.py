@@ -4,7 +4,11 @@
 from each robot's centre, ``angle_min + k * angle_increment`` counter-clockwise from
 its heading, hitting the other robots' bodies (circles of radius ``RADIUS``). As in
 the reference tool, walls are invisible. A beam that hits nothing within
-``range_max`` reads ``+inf`` (REP 117).
+``range_max`` reads ``+inf`` (REP 117). :func:`cast_walls` casts the same beams at the
+arena's outer bounds and interior walls, which a real lidar sees: the simulator node
+adds them to its scan with ``scan_walls``, and :func:`cast_protection_scan` (robots and
+walls, the front cone only) is what the protection layer modelled in the simulator
+looks at.
 
 :func:`sectors_from_scan` turns any ``sensor_msgs/LaserScan`` (simulated or a real
 TurtleBot 4's) into the 5 sector readings of the local observation: per sector the
@@ -19,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarm_sim_node.arena import Arena
 from swarm_sim_node.robot_model import LIDAR_RANGE, N_SECTORS, RADIUS, SECTOR_WIDTH
 
 TWO_PI = 2.0 * np.pi
@@ -103,6 +108,62 @@ def cast_scan(
     keep = ranges <= range_max
     np.minimum.at(out, flat[keep], ranges[keep])
     return out.reshape(e, n, beams)
+
+
+def arena_segments(arena: Arena) -> np.ndarray:
+    """The arena's obstacles a lidar sees as segments (W, 2, 2) m: the 4 sides of the bounds, then the walls."""
+    x0, y0, x1, y1 = arena.bounds
+    sides = [((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)), ((x0, y1), (x0, y0))]
+    return np.array(sides + [(w.start, w.end) for w in arena.walls], dtype=np.float64)
+
+
+def cast_walls(
+    positions: np.ndarray,
+    headings: np.ndarray,
+    segments: np.ndarray,
+    *,
+    beams: int = SCAN_BEAMS,
+    angle_min: float = 0.0,
+    angle_increment: float | None = None,
+    range_max: float = SCAN_RANGE_MAX,
+) -> np.ndarray:
+    """Ranges (E, N, beams) float32 (m, ``inf`` = no return) of beams from each robot's centre to ``segments``.
+
+    positions: (E, N, 2) m; headings: (E, N) rad; segments: (W, 2, 2) (start, end) m.
+    Beam k points at ``heading + angle_min + k * angle_increment`` (default increment
+    ``2 pi / beams``, a full circle); its range is the distance to the first segment it
+    crosses, if within ``range_max``.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    theta = np.asarray(headings, dtype=np.float64)
+    seg = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 2)
+    inc = TWO_PI / beams if angle_increment is None else float(angle_increment)
+    angle = theta[..., None] + angle_min + inc * np.arange(beams)  # (E, N, B)
+    dx, dy = np.cos(angle)[..., None], np.sin(angle)[..., None]  # (E, N, B, 1)
+    a, e = seg[:, 0], seg[:, 1] - seg[:, 0]  # (W, 2)
+    ox, oy = (a[:, 0] - pos[..., 0, None])[:, :, None], (a[:, 1] - pos[..., 1, None])[:, :, None]  # (E, N, 1, W)
+    denom = dx * e[:, 1] - dy * e[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (ox * e[:, 1] - oy * e[:, 0]) / denom
+        s = (ox * dy - oy * dx) / denom
+        hit = (denom != 0) & (t >= 0) & (s >= 0) & (s <= 1) & (t <= range_max)
+    return np.where(hit, t, np.inf).min(axis=-1, initial=np.inf).astype(np.float32)
+
+
+def cast_protection_scan(positions: np.ndarray, headings: np.ndarray, segments: np.ndarray, *,
+                         half_angle: float, range_max: float, beams: int = SCAN_BEAMS) -> tuple[np.ndarray, float, float]:
+    """What the protection layer sees in the simulator: the beams (of a ``beams``-beam full-circle
+    scan) within ``half_angle`` of the heading, at robots and walls, up to ``range_max``.
+
+    Returns (ranges (E, N, K) float32 m, angle_min, angle_increment) rad.
+    """
+    inc = TWO_PI / beams
+    k = int(np.floor(half_angle / inc + 1e-9))
+    robots = cast_scan(positions, headings, beams=beams, range_max=range_max)
+    cone = np.concatenate((robots[..., beams - k:], robots[..., :k + 1]), axis=-1)
+    walls = cast_walls(positions, headings, segments, beams=2 * k + 1, angle_min=-k * inc, angle_increment=inc,
+                       range_max=range_max)
+    return np.minimum(cone, walls), -k * inc, inc
 
 
 def sectors_from_scan(

@@ -1,19 +1,51 @@
 """The 10-value local observation of one robot, rebuilt from TurtleBot 4 topics.
 
-|v| from odometry, the 5 lidar sectors from the LaserScan (``sectors_from_scan``, the
-same function the simulator's scan is checked against), the ground colour from the
+|v| from odometry; the 5 lidar sectors either from every robot's motion-capture pose
+(:class:`PoseLidar`: the simulator's own lidar, which sees only robots, exactly what
+the policy was trained on) or from the LaserScan (``sectors_from_scan``, which on a
+real robot also sees walls, people and cables); the ground colour from the
 ``ground_color`` topic or, on a real robot without ground sensors, a virtual sensor
-(the arena's patches under the Vicon pose), and the bumper latched since the last
+(the arena's patches under the pose); and the bumper latched since the last
 observation.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena
+from swarm_sim_node.arena import Arena, Shape
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.robot_model import BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, WHITE
 from swarm_sim_node.scan import sectors_from_scan
+
+
+MOCAP_ARENA = Arena(mission="standing_still", name="mocap",
+                    spawn_zones=(Shape("rectangle", (0.0, 0.0), size=(3.6, 3.6)),))
+"""The frame of :class:`PoseLidar`'s simulator: only its spawn capacity (about 100 robots) matters."""
+FAR = 1.0e4
+"""Distance (m) at which robots without a pose are parked, beyond every sector."""
+
+
+class PoseLidar:
+    """The lidar sectors of robots from their world poses: :meth:`SwarmSim.lidar` on those poses.
+
+    Args:
+        n_robots: robots in the swarm (the focal robot included).
+    """
+
+    def __init__(self, *, n_robots: int):
+        self.n_robots = int(n_robots)
+        self._sim = SwarmSim(MOCAP_ARENA, n_envs=1, n_robots=self.n_robots)
+        self._parked = np.stack((FAR * (1.0 + np.arange(self.n_robots)), np.full(self.n_robots, FAR)), axis=-1)
+
+    def sectors(self, pos: np.ndarray, theta: np.ndarray, known: np.ndarray | None = None) -> np.ndarray:
+        """Sector readings (N, 5) float32 m of every robot from positions (N, 2) m and headings (N,) rad;
+        robots not ``known`` (N,) are seen by nobody."""
+        pos, theta = np.asarray(pos, dtype=float), np.asarray(theta, dtype=float)
+        if known is not None:
+            pos = np.where(np.asarray(known)[:, None], pos, self._parked)
+            theta = np.where(known, theta, 0.0)
+        self._sim.set_state(pos[None], theta[None])
+        return self._sim.lidar()[0]
 
 
 class LocalObservation:
@@ -38,7 +70,13 @@ class LocalObservation:
             self.speed = abs(float(v))
 
     def set_scan(self, ranges, angle_min: float, angle_increment: float, range_max: float, range_min: float = 0.0):
+        """Sectors from a scan (beam k at ``angle_min + k * angle_increment`` rad from the heading)."""
         self.sectors = sectors_from_scan(np.asarray(ranges), angle_min, angle_increment, range_max, range_min=range_min)
+        self.scan_seen = True
+
+    def set_sectors(self, sectors: np.ndarray) -> None:
+        """Sectors (5,) m computed elsewhere (:class:`PoseLidar`)."""
+        self.sectors = np.minimum(np.asarray(sectors, dtype=np.float32), np.float32(LIDAR_RANGE))
         self.scan_seen = True
 
     def set_pose(self, x: float, y: float, yaw: float) -> None:

@@ -1,0 +1,12 @@
+# This message describes a detected hazard.
+# The frame_id in the header identifies the location of the hazard.
+
+uint8 BACKUP_LIMIT=0
+uint8 BUMP=1
+uint8 CLIFF=2
+uint8 STALL=3
+uint8 WHEEL_DROP=4
+uint8 OBJECT_PROXIMITY=5
+
+std_msgs/Header header
+uint8 type

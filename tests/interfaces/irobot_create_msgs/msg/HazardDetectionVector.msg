@@ -1,0 +1,4 @@
+# An array of hazard detections.
+
+std_msgs/Header header
+HazardDetection[] detections

@@ -1,0 +1,196 @@
+"""The controller's pure core: inputs in, one safe command out per control step.
+
+:class:`ControllerCore` holds the latest readings of one robot (odometry, scan,
+motion-capture poses of the swarm, ground colour, bumper), each stamped with the time
+(ns, the node's clock: simulated time against the simulator) it arrived. Each
+:meth:`ControllerCore.step` either
+
+* stops the robot (zero command) while an input it needs has never arrived or is
+  older than ``input_timeout`` (``Decision.missing`` names them), or
+* runs the policy on the 10-value observation, passes the command through the
+  hardware protection layer (:class:`swarm_sim_node.protection.HardwareProtection`,
+  the one the simulator models) and sends it, unless it is non-finite (then a stop,
+  ``Decision.problem`` says why); a command outside the robot's limits is clamped to
+  them (and ``problem`` says so).
+
+Inputs needed: ``odom`` always; ``scan`` with ``lidar_source="scan"`` or protection;
+with ``lidar_source="poses"`` the pose of every robot in ``robots``; the own pose
+when the ground colour comes from the arena, else ``ground_color``.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_sim_node.arena import Arena
+from swarm_sim_node.protection import HardwareProtection
+from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, clamp_action
+from turtlebot_controller.observation import LocalObservation, PoseLidar
+
+LIDAR_SOURCES = ("poses", "scan")
+NS = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One control step's outcome."""
+
+    cmd: np.ndarray
+    """(v m/s, w rad/s) to publish, within the robot's limits."""
+    missing: tuple[str, ...] = ()
+    """Inputs never received or older than the timeout (then ``cmd`` is a stop)."""
+    protecting: bool = False
+    """The protection layer replaced the policy's command."""
+    problem: str | None = None
+    """What was wrong with the policy's output (non-finite: stop; out of limits: clamped)."""
+    obs: np.ndarray | None = None
+    """The observation (10,) the policy acted on (None when stopped for missing inputs)."""
+
+    @property
+    def driving(self) -> bool:
+        return not self.missing
+
+
+class ControllerCore:
+    """One robot's policy, observation, freshness checks and protection layer.
+
+    Args:
+        policy: ``policy(obs (10,)) -> (2,)`` (v m/s, w rad/s), e.g. an exported MlpPolicy.
+        robots: the robot ids of the swarm whose poses feed the lidar (the focal robot included).
+        robot: the focal robot's id.
+        lidar_source: "poses" (the trained lidar: other robots from their poses) or "scan".
+        arena: with an arena, the ground colour is looked up under the own pose.
+        protection: the hardware protection layer (shape ()), or None.
+        input_timeout: seconds after which an input counts as stale.
+        scan_yaw: yaw (rad) of the laser frame in the robot's base frame (added to the beam angles).
+    """
+
+    def __init__(self, *, policy: Callable[[np.ndarray], np.ndarray], robots: Sequence[int], robot: int,
+                 lidar_source: str = "poses", arena: Arena | None = None,
+                 protection: HardwareProtection | None = None, input_timeout: float = 0.5, scan_yaw: float = 0.0):
+        robots = [int(r) for r in robots]
+        if robot not in robots:
+            raise ValueError(f"robots: must include the controlled robot {robot}, got {robots}")
+        if len(set(robots)) != len(robots):
+            raise ValueError(f"robots: ids must be unique, got {robots}")
+        if lidar_source not in LIDAR_SOURCES:
+            raise ValueError(f"lidar_source: must be one of {LIDAR_SOURCES}, got {lidar_source!r}")
+        if not (np.isfinite(input_timeout) and input_timeout > 0):
+            raise ValueError(f"input_timeout: must be a positive number of seconds, got {input_timeout}")
+        if protection is not None and protection.shape != ():
+            raise ValueError(f"protection: one robot's layer has shape (), got {protection.shape}")
+        self.policy = policy
+        self.robots = tuple(robots)
+        self.robot = int(robot)
+        self._me = self.robots.index(self.robot)
+        self.lidar_source = lidar_source
+        self.arena = arena
+        self.protection = protection
+        self.timeout_ns = int(input_timeout * NS)
+        self.scan_yaw = float(scan_yaw)
+        self.obs = LocalObservation(arena=arena)
+        self.pose_lidar = PoseLidar(n_robots=len(robots)) if lidar_source == "poses" else None
+        n = len(robots)
+        self._pos = np.zeros((n, 2))
+        self._theta = np.zeros(n)
+        self._pose_ns = np.full(n, -1, dtype=np.int64)
+        self._seen: dict[str, int] = {}
+        self._blocked, self._turn = False, 1.0
+
+    # -------------------------------------------------------------- inputs
+
+    @property
+    def needed(self) -> tuple[str, ...]:
+        """Names of the inputs a step needs fresh."""
+        out = ["odom"]
+        if self.lidar_source == "scan" or self.protection is not None:
+            out.append("scan")
+        if self.lidar_source == "poses":
+            out += [f"pose of robot {r}" for r in self.robots]
+        elif self.arena is not None:
+            out.append(f"pose of robot {self.robot}")
+        if self.arena is None:
+            out.append("ground_color")
+        return tuple(out)
+
+    def on_odom(self, v: float, now_ns: int) -> None:
+        """Forward speed (m/s) from odometry."""
+        self.obs.set_speed(v)
+        self._seen["odom"] = now_ns
+
+    def on_scan(self, ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float,
+                now_ns: int) -> None:
+        """A LaserScan (m; beam k at ``angle_min + k * angle_increment`` rad in the laser frame).
+
+        ValueError (the scan is ignored) if its angles are unusable.
+        """
+        a0 = angle_min + self.scan_yaw
+        if self.lidar_source == "scan":
+            self.obs.set_scan(ranges, a0, angle_increment, range_max, range_min)
+        elif not (np.isfinite(angle_min) and np.isfinite(angle_increment) and angle_increment != 0):
+            raise ValueError(f"angle_min {angle_min} and angle_increment {angle_increment} must be finite, "
+                             f"the increment non-zero")
+        if self.protection is not None:
+            r = np.asarray(ranges, dtype=np.float64)
+            r = np.where(r <= range_max, r, np.inf)
+            blocked, turn = self.protection.detect(r, a0, angle_increment, range_min)
+            self._blocked, self._turn = bool(blocked), float(turn)
+        self._seen["scan"] = now_ns
+
+    def on_pose(self, robot: int, x: float, y: float, yaw: float, now_ns: int) -> None:
+        """World pose (m, m, rad) of robot ``robot`` (ignored if non-finite or not in the swarm)."""
+        if robot not in self.robots or not np.isfinite((x, y, yaw)).all():
+            return
+        k = self.robots.index(robot)
+        self._pos[k] = x, y
+        self._theta[k] = yaw
+        self._pose_ns[k] = now_ns
+        if k == self._me:
+            self.obs.set_pose(x, y, yaw)
+
+    def on_color(self, code: int, now_ns: int) -> None:
+        self.obs.set_color(code)
+        self._seen["ground_color"] = now_ns
+
+    def on_bump(self) -> None:
+        """A bumper contact (latched until the next step)."""
+        self.obs.hit()
+
+    # -------------------------------------------------------------- stepping
+
+    def missing(self, now_ns: int) -> tuple[str, ...]:
+        """The needed inputs never received or older than the timeout at ``now_ns``."""
+        seen = dict(self._seen)
+        for k, r in enumerate(self.robots):
+            if self._pose_ns[k] >= 0:
+                seen[f"pose of robot {r}"] = int(self._pose_ns[k])
+        return tuple(name for name in self.needed
+                     if name not in seen or now_ns - seen[name] > self.timeout_ns)
+
+    def step(self, now_ns: int) -> Decision:
+        """The command for the control step at ``now_ns`` (see the module docstring)."""
+        missing = self.missing(now_ns)
+        if missing:
+            if self.protection is not None:
+                self.protection.reset()
+            return Decision(cmd=np.zeros(2), missing=missing)
+        if self.pose_lidar is not None:
+            self.obs.set_sectors(self.pose_lidar.sectors(self._pos, self._theta)[self._me])
+        bumped = self.obs.bumper
+        obs = self.obs.read()
+        raw = np.asarray(self.policy(obs), dtype=np.float64).reshape(-1)
+        problem = None
+        if raw.shape != (2,) or not np.isfinite(raw).all():
+            problem = f"policy output {raw.tolist()} is not a finite (v, w): robot stopped"
+            return Decision(cmd=np.zeros(2), problem=problem, obs=obs)
+        cmd = clamp_action(raw)
+        if not np.array_equal(cmd, raw):
+            problem = (f"policy output (v={raw[0]:g}, w={raw[1]:g}) outside v in [{ACTION_LOW[0]}, {ACTION_HIGH[0]}] "
+                       f"m/s, |w| <= {ACTION_HIGH[1]} rad/s: clamped")
+        protecting = False
+        if self.protection is not None:
+            cmd = self.protection.filter(cmd, bumper=bumped, blocked=self._blocked, turn=self._turn)
+            protecting = bool(self.protection.active)
+        return Decision(cmd=clamp_action(cmd), protecting=protecting, problem=problem, obs=obs)
