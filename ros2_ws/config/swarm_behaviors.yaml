@@ -9,3 +9,4 @@ swarm_behaviors:
     cmd_vel_topic: /robot_{i}/cmd_vel
     cmd_vel_stamped: false
     reliable: true           # false: best-effort subscriptions (sensor-data QoS drivers)
+    release_period: 1.0      # s between checks for other publishers of a robot's cmd_vel (then released)

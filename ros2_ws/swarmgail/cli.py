@@ -18,6 +18,7 @@ SUBCOMMANDS = {
     "bag": ("swarmgail.bag_cmd", "inspect (info) or repair (recover) a bag"),
     "train": ("swarmgail.train_cmd", "train a policy: `train gail` from bags or `train ppo` on the reward"),
     "evaluate": ("swarmgail.evaluate_cmd", "evaluate trained runs and plot their returns"),
+    "controller": ("swarmgail.controller_cmd", "run a policy's controller nodes (one per robot) on the running sim"),
 }
 
 

@@ -22,10 +22,12 @@ PR_SET_PDEATHSIG = 1
 
 @dataclass(frozen=True)
 class NodeSpec:
-    """A node to run: its ROS name (for messages and its log file) and its Python module."""
+    """A node to run: its ROS name (for messages and its log file), its Python module and extra ROS arguments."""
 
     name: str
     module: str
+    args: tuple[str, ...] = ()
+    """Arguments after ``--ros-args --params-file FILE``, e.g. ``("-r", "__ns:=/robot_0")``."""
 
 
 def _die_with_parent() -> None:
@@ -54,7 +56,8 @@ class NodeProcess:
         self.spec = spec
         self.log_path = log_dir / f"{spec.name}.log"
         self._log = open(self.log_path, "wb")
-        cmd = [sys.executable, "-u", "-m", spec.module, "--ros-args", "--params-file", str(params_file), *extra_args]
+        cmd = [sys.executable, "-u", "-m", spec.module, "--ros-args", "--params-file", str(params_file), *spec.args,
+               *extra_args]
         self.popen = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
                                       env=dict(env), start_new_session=True, preexec_fn=_die_with_parent)
 

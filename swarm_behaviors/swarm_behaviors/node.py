@@ -13,6 +13,12 @@ the previous step, and publishes each robot's command on ``cmd_vel_topic``
 has reported a pose it commands everyone to stand still; a robot whose pose is older
 than ``pose_timeout`` seconds is commanded to stand still (with a warning).
 
+A robot whose ``cmd_vel`` topic has another publisher (a controller node running a
+policy on it, or a person's ``ros2 topic pub``) is *released*: the node stops
+publishing its commands, so that no two publishers fight over one ``cmd_vel``, and
+logs it once. It checks the graph every ``release_period`` seconds; a released robot
+whose other publisher is gone is taken back standing still (behaviour stop).
+
 Every command and beacon set is answered on ``/swarm/command_status`` (std_msgs/String):
 ``{"status": "accepted" | "rejected", "kind": "command" | "beacons", "id": ...,
 "reason": "field: problem"}`` (``id`` is the command's, when it could be read). No
@@ -33,8 +39,8 @@ beacons); a file that does not load refuses the reset and keeps the old arena.
 Parameters (``ros2_ws/config/swarm_behaviors.yaml``): ``robots``, ``arena_file`` ("" =
 the empty 4 m x 4 m arena), ``seed``, ``rate`` (Hz), ``pose_timeout`` (s),
 ``pose_topic``, ``bumper_topic``, ``cmd_vel_topic``, ``cmd_vel_stamped``, ``reliable``,
-``state_period`` (s). Only ``arena_file`` may be changed while running (it takes effect
-at the next reset).
+``state_period`` (s), ``release_period`` (s). Only ``arena_file`` may be changed while
+running (it takes effect at the next reset).
 """
 from __future__ import annotations
 
@@ -52,7 +58,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from swarm_behaviors.commands import MAX_ID_LENGTH, CommandError, decode, parse_beacons, parse_command
+from swarm_behaviors.commands import MAX_ID_LENGTH, Command, CommandError, decode, parse_beacons, parse_command
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
@@ -78,12 +84,13 @@ class SwarmBehaviorsNode(Node):
              for name, default in (
             ("robots", 3), ("arena_file", ""), ("seed", 0), ("rate", 10.0), ("pose_timeout", 1.0),
             ("pose_topic", topics.POSE), ("bumper_topic", topics.BUMPER), ("cmd_vel_topic", topics.CMD_VEL),
-            ("cmd_vel_stamped", False), ("reliable", True), ("state_period", 1.0))}
+            ("cmd_vel_stamped", False), ("reliable", True), ("state_period", 1.0), ("release_period", 1.0))}
         n = p["robots"]
         if not 1 <= n <= 1000:
             raise ValueError(f"robots must be in [1, 1000], got {n}")
-        if not (math.isfinite(p["rate"]) and p["rate"] > 0 and p["pose_timeout"] > 0):
-            raise ValueError(f"rate and pose_timeout must be positive, got {p['rate']}, {p['pose_timeout']}")
+        if not (math.isfinite(p["rate"]) and p["rate"] > 0 and p["pose_timeout"] > 0 and p["release_period"] > 0):
+            raise ValueError(f"rate, pose_timeout and release_period must be positive, got {p['rate']}, "
+                             f"{p['pose_timeout']}, {p['release_period']}")
         self.n_robots = n
         self._arena_file = p["arena_file"]
         self.arena = load_arena(self._arena_file) if self._arena_file else EMPTY_ARENA
@@ -114,6 +121,9 @@ class SwarmBehaviorsNode(Node):
         self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10,
                                                 event_callbacks=publisher_events(i)) for i in range(n)]
         self._cmd_msgs = [msg_type() for _ in range(n)]
+        self._cmd_topics = [topics.robot_topic(p["cmd_vel_topic"], i) for i in range(n)]
+        self.released = np.zeros(n, dtype=bool)
+        """Robots whose cmd_vel another node publishes: this node sends them nothing."""
         if self._stamped:
             for i, m in enumerate(self._cmd_msgs):
                 m.header.frame_id = topics.robot_topic(topics.BASE_FRAME, i)
@@ -123,6 +133,7 @@ class SwarmBehaviorsNode(Node):
         self._state_ns: int | None = None
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_timer(self._period, self._on_timer)
+        self.create_timer(float(p["release_period"]), self._check_releases)
         self.get_logger().info(f"{n} robots, arena {p['arena_file'] or 'empty'!r}, commands at {p['rate']:g} Hz")
 
     # ------------------------------------------------------------ inputs
@@ -217,10 +228,24 @@ class SwarmBehaviorsNode(Node):
                  "beacons": [beacon.to_dict() for beacon in b.beacons]}
         self._state_pub.publish(String(data=json.dumps(state)))
 
+    def _check_releases(self) -> None:
+        """Release the robots whose cmd_vel has another publisher; take back those it left."""
+        others = np.array([self.count_publishers(t) > 1 for t in self._cmd_topics])
+        taken_back = np.flatnonzero(self.released & ~others)
+        for i in np.flatnonzero(others & ~self.released):
+            self.get_logger().info(f"robot_{i}: released, {self._cmd_topics[i]} has another publisher")
+        if taken_back.size:
+            self.behaviors.apply(Command("stop", robots=tuple(int(i) for i in taken_back)))
+            self.get_logger().info(f"robots {taken_back.tolist()}: taken back (standing still), their cmd_vel "
+                                   f"has no other publisher")
+        self.released = others
+
     def _publish(self, cmd: np.ndarray, now_ns: int) -> None:
         v, w = cmd[:, 0].tolist(), cmd[:, 1].tolist()
         sec, nanosec = divmod(now_ns, 1_000_000_000)
         for i, (msg, pub) in enumerate(zip(self._cmd_msgs, self._cmd_pubs)):
+            if self.released[i]:
+                continue
             twist = msg.twist if self._stamped else msg
             if self._stamped:
                 msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec

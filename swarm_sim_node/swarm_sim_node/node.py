@@ -23,7 +23,10 @@ parameter if it was changed since the last spawn, else from the next seed, in th
 arena read again from ``arena_file``; the ``seed`` parameter then holds the seed in
 use. A reset takes one physics step of clock time without physics, and the new
 state is published at once with that fresh stamp (so no stamp names two states).
-``~/pause`` and ``~/resume`` (Trigger) stop and restart the physics and the clock.
+``~/pause`` and ``~/resume`` (Trigger) stop and restart the physics and the clock. With
+``paused`` the node starts paused; while paused it republishes the clock and the
+(unchanged) sensors every second, so nodes that join meanwhile see the world they
+will start in.
 
 Parameters (``ros2_ws/config/swarm_sim.yaml``): ``robots``, ``arena_file`` ("" = the
 empty 4 m x 4 m arena), ``seed``, ``physics_dt`` (s), ``rate_factor`` (simulated seconds
@@ -93,7 +96,7 @@ class SwarmSimNode(Node):
         self.sim = self._make_sim(self._load_arena(self._arena_file), self._seed)
         self.steps = 0
         """Physics steps since the node started; the clock is ``steps * physics_dt``."""
-        self.paused = False
+        self.paused = bool(p["paused"])
         self._cmd = np.zeros((1, self.n_robots, 2))
         self._cmd_time = np.full(self.n_robots, -math.inf)
         self._last_warning = np.full((self.n_robots, 2), -math.inf)
@@ -107,6 +110,7 @@ class SwarmSimNode(Node):
         self.create_service(Trigger, "~/resume", self._on_resume)
         self._timer = None
         self._start_timer(p["rate_factor"])
+        self.create_timer(1.0, self._while_paused)
         self.add_on_set_parameters_callback(self._check_parameters)
         self._publish_sensors()
         self.get_logger().info(
@@ -123,7 +127,7 @@ class SwarmSimNode(Node):
             ("rate_factor", 1.0, False), ("publish_rate", 10.0, True), ("cmd_timeout", 0.5, False),
             ("cmd_vel_stamped", False, True), ("scan_beams", SCAN_BEAMS, True),
             ("scan_range_max", SCAN_RANGE_MAX, True), ("warn_period", 5.0, False), ("scan_walls", False, True),
-            ("protection", False, True),
+            ("protection", False, True), ("paused", False, True),
         ):
             values[name] = self.declare_parameter(name, default, READ_ONLY if read_only else None).value
         problems = [self._parameter_problem(name, value) for name, value in values.items()]
@@ -246,6 +250,11 @@ class SwarmSimNode(Node):
         self.sim.physics_step()
         self._tick_clock()
         if self.steps % self._publish_every == 0:
+            self._publish_sensors()
+
+    def _while_paused(self) -> None:
+        if self.paused:
+            self._clock_pub.publish(self._clock_msg)
             self._publish_sensors()
 
     def _tick_clock(self) -> None:
