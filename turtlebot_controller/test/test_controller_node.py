@@ -1,21 +1,26 @@
-"""The controller node drives a simulated TurtleBot 4 with an exported policy, over real DDS."""
-import os
-import signal
+"""The controller node over real DDS: a lab robot's configuration against the simulator, stale inputs, hazards."""
+import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
-import rclpy
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+from std_msgs.msg import String
 
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS, V_MAX
+from swarm_sim_node.ros_messages import stamp_to_ns
+from swarmgail.orchestrator import NodeSpec
+from tests.ros_system import SIM, Probe, running_nodes, wait_until
+from turtlebot_controller.hazards import hazard_vector_type
 from turtlebot_controller.policy_runtime import save_policy
 
 pytestmark = pytest.mark.ros
+
+NS = 1_000_000_000
+TIMEOUT = 0.5
 
 
 def forward_policy(path) -> None:
@@ -27,63 +32,99 @@ def forward_policy(path) -> None:
                 action_low=ACTION_LOW, action_high=ACTION_HIGH, metadata={"test": "forward"})
 
 
-def start(module: str, *params: str) -> subprocess.Popen:
-    args = [sys.executable, "-m", module, "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=dict(os.environ))
+def lab_robot(policy, robots: str = "[0, 1]") -> NodeSpec:
+    """Robot 0 configured as lab robot ``tb4_0`` (Jazzy, best-effort sensors, vrpn_mocap poses), its
+    odometry relayed by the test on ``/relay/odom``, everything else remapped to the simulator's topics."""
+    remaps = {"/tb4_0/cmd_vel": "/robot_0/cmd_vel", "/tb4_0/scan": "/robot_0/scan",
+              "/tb4_0/ground_color": "/robot_0/ground_color", "/tb4_0/bumper": "/robot_0/bumper",
+              "/tb4_0/odom": "/relay/odom", "/vrpn_mocap/tb4_0/pose": "/vicon/robot_0/robot_0",
+              "/vrpn_mocap/tb4_1/pose": "/vicon/robot_1/robot_1"}
+    args = ["-r", "__ns:=/tb4_0"]
+    for a, b in remaps.items():
+        args += ["-r", f"{a}:={b}"]
+    params = {"robot": 0, "robots": robots, "policy": str(policy), "namespace": "/tb4_{i}",
+              "pose_topic": "/vrpn_mocap/tb4_{i}/pose", "cmd_vel_stamped": "true", "sensor_qos": "sensor_data",
+              "use_sim_time": "true", "input_timeout": str(TIMEOUT), "protection": "true"}
+    for k, v in params.items():
+        args += ["-p", f"{k}:={v}"]
+    return NodeSpec("tb4_0", "turtlebot_controller.node", tuple(args))
 
 
-def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
-def test_controller_runs_exported_policy_on_simulated_robot(tmp_path):
+def test_lab_robot_configuration_drives_the_simulator_and_stops_on_stale_odometry(tmp_path):
     forward_policy(tmp_path / "policy")
-    sim = start("swarm_sim_node.node", "robots:=1", "rate_factor:=2.0", "seed:=3")
-    ctl = start("turtlebot_controller.node", "robot:=0", f"policy:={tmp_path / 'policy'}", "use_sim_time:=true",
-                "protection:=false")
-    odom, cmds = [], []
-    rclpy.init()
-    node = rclpy.create_node("controller_test_probe")
-    node.create_subscription(Odometry, "/robot_0/odom", lambda m: odom.append(
-        (m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.pose.pose.position.x, m.pose.pose.position.y,
-         m.twist.twist.linear.x)), 50)
-    node.create_subscription(Twist, "/robot_0/cmd_vel", lambda m: cmds.append((m.linear.x, m.angular.z)), 50)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        def travelled() -> float:
-            moving = [o for o in odom if o[3] > 0.9 * V_MAX]
-            return np.hypot(odom[-1][1] - moving[0][1], odom[-1][2] - moving[0][2]) if moving else 0.0
+    probe = Probe("lab_probe")
+    relay = probe.node.create_publisher(Odometry, "/relay/odom", qos_profile_sensor_data)
+    relaying = [True]
+    last_relayed = [0]
 
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (cmds and travelled() > 0.25):
-            executor.spin_once(timeout_sec=0.1)
-            assert sim.poll() is None and ctl.poll() is None, (sim.stderr.read() if sim.poll() is not None
-                                                               else ctl.stderr.read()).decode()
-        assert cmds, "the controller published no commands"
-        # the numpy runtime's mean action: full speed ahead, no turn
-        np.testing.assert_allclose(cmds[-1], (V_MAX, 0.0), atol=1e-6)
-        moving = [o for o in odom if o[3] > 0.9 * V_MAX]
-        assert moving, "the robot never reached the policy's speed"
-        t0, x0, y0, _ = moving[0]
-        t1, x1, y1, _ = odom[-1]
-        # it drives straight at full speed (until a wall, which is not on the scan, may stop it)
-        assert 0.25 < np.hypot(x1 - x0, y1 - y0) <= V_MAX * (t1 - t0) + 1e-6
+    def on_odom(msg: Odometry) -> None:
+        if relaying[0]:
+            relay.publish(msg)
+            last_relayed[0] = stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
+    probe.node.create_subscription(Odometry, "/robot_0/odom", on_odom, 100)
+    probe.record("/robot_0/odom", Odometry, convert=lambda m: (stamp_to_ns(m.header.stamp.sec, m.header.stamp.nanosec),
+                                                             m.twist.twist.linear.x))
+    probe.record("/robot_0/cmd_vel", TwistStamped, convert=lambda m: (
+        stamp_to_ns(m.header.stamp.sec, m.header.stamp.nanosec), m.twist.linear.x, m.twist.angular.z))
+    probe.record("/tb4_0/turtlebot_controller/status", String, convert=lambda m: json.loads(m.data))
+    sim = {"robots": 2, "cmd_vel_stamped": True, "seed": 3, "rate_factor": 1.0}
+    try:
+        with running_nodes([SIM, lab_robot(tmp_path / "policy")], {"swarm_sim": sim}, tmp_path / "logs"):
+            def moving() -> bool:
+                return any(v > 0.9 * V_MAX for _, v in probe.received("/robot_0/odom"))
+            wait_until(moving, 60, "robot 0 to drive at the policy's speed")
+            cmds = probe.received("/robot_0/cmd_vel")
+            assert any(abs(v - V_MAX) < 1e-9 and w == 0.0 for _, v, w in cmds), cmds[-5:]
+            # the odometry stops: the robot must stop within the timeout (judged by sim time)
+            relaying[0] = False
+            cut = last_relayed[0]
+            wait_until(lambda: any(s["missing"] == ["odom"] for s in probe.received(
+                "/tb4_0/turtlebot_controller/status")), 30, "the controller to report stale odometry")
+            wait_until(lambda: probe.received("/robot_0/cmd_vel")[-1][0] > cut + 2 * NS, 30, "more commands")
+        cmds = probe.received("/robot_0/cmd_vel")
+        # a command decided more than the timeout after the last odometry (plus one 0.1 s step for a
+        # message taken after the clock tick of its own stamp) is a stop
+        late = [(t, v, w) for t, v, w in cmds if t > cut + int((TIMEOUT + 0.1) * NS)]
+        assert late and all(v == 0.0 and w == 0.0 for _, v, w in late), late[:5]
+        stale = [s for s in probe.received("/tb4_0/turtlebot_controller/status") if s["missing"]]
+        assert stale[-1]["stamp"] * NS > cut + TIMEOUT * NS
+        # the final stop on shutdown
+        assert cmds[-1][1:] == (0.0, 0.0)
     finally:
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.shutdown()
-        stop(ctl)
-        stop(sim)
-    assert ctl.returncode == 0 and sim.returncode == 0
+        probe.close()
+    log = (tmp_path / "logs" / "tb4_0.log").read_text()
+    assert log.count("stopped: stale or no odom") == 1, log  # said once
+
+
+@pytest.mark.skipif(hazard_vector_type() is None, reason="irobot_create_msgs not built: run `make interfaces`")
+def test_hazard_detection_bump_starts_the_protection_layer(tmp_path):
+    """The real message type, as a Create 3 publishes it, reaches the controller over DDS."""
+    from irobot_create_msgs.msg import HazardDetection, HazardDetectionVector
+
+    forward_policy(tmp_path / "policy")
+    probe = Probe("hazard_probe")
+    probe.record("/tb4_0/turtlebot_controller/status", String, convert=lambda m: json.loads(m.data))
+    spec = lab_robot(tmp_path / "policy", robots="[0]")  # alone: no robot ahead to turn away from
+    spec = NodeSpec(spec.name, spec.module, tuple(a.replace("/relay/odom", "/robot_0/odom") for a in spec.args))
+    try:
+        with running_nodes([SIM, spec], {"swarm_sim": {"robots": 1, "cmd_vel_stamped": True, "seed": 3}},
+                           tmp_path / "logs"):
+            def status():
+                return probe.received("/tb4_0/turtlebot_controller/status")
+            wait_until(lambda: any(s["driving"] for s in status()), 60, "the controller to drive")
+            hazards = probe.publisher("/tb4_0/hazard_detection", HazardDetectionVector)
+            cliff = HazardDetectionVector(detections=[HazardDetection(type=HazardDetection.CLIFF)])
+            bump = HazardDetectionVector(detections=[HazardDetection(type=HazardDetection.STALL),
+                                                     HazardDetection(type=HazardDetection.BUMP)])
+            hazards.publish(cliff)
+            seen = len(status())
+            wait_until(lambda: len(status()) > seen + 2, 30, "two more seconds of status messages")
+            assert all(s["events"] == 0 for s in status())  # a cliff is not a bump
+            hazards.publish(bump)
+            wait_until(lambda: any(s["events"] >= 1 and s["protecting"] for s in status()), 30,
+                       "the protection layer to act on the bump")
+    finally:
+        probe.close()
 
 
 def test_controller_refuses_a_missing_policy(tmp_path):

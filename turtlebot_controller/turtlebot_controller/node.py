@@ -192,12 +192,13 @@ class ControllerNode(Node):
         """Log state changes once; publish the status on change and every second."""
         last, log = self._last, self.get_logger()
         changed = last is None or (d.missing, d.protecting, d.problem) != (last.missing, last.protecting, last.problem)
-        if last is None or d.missing != last.missing:
-            if d.missing:
-                log.warning(f"robot {self.robot} stopped: {'no' if last is None else 'stale or no'} "
-                            f"{', '.join(d.missing)} (timeout {self.core.timeout_ns / 1e9:g} s)")
-            elif last is not None:
-                log.info(f"robot {self.robot}: inputs fresh, driving")
+        if d.missing and last is None:
+            log.info(f"robot {self.robot}: standing still until it has {', '.join(d.missing)}")
+        elif d.missing and last.driving:
+            log.warning(f"robot {self.robot} stopped: stale or no {', '.join(d.missing)} "
+                        f"(timeout {self.core.timeout_ns / 1e9:g} s)")
+        elif d.driving and (last is None or not last.driving):
+            log.info(f"robot {self.robot}: inputs fresh, driving")
         if d.problem and (last is None or d.problem != last.problem):
             log.warning(f"robot {self.robot}: {d.problem}")
         self._last = d
