@@ -25,7 +25,7 @@ import time
 import traceback
 from pathlib import Path
 
-MODULES = ["sim_engine", "training", "sim_node", "ui_node"]
+MODULES = ["sim_engine", "training", "sim_node", "ui_node", "controller"]
 """Benchmark modules, in the order they run."""
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUTPUT = REPO_ROOT / "build" / "bench.json"

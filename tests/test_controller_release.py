@@ -10,7 +10,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
-from tests.ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
+from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
 from turtlebot_controller.policy_runtime import save_policy
 
 pytestmark = pytest.mark.ros

@@ -28,7 +28,7 @@ from gail_trainer.swarm_task import mission_arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS, clamp_action
 from swarm_sim_node.ros_messages import stamp_to_ns
-from tests.ros_system import SIM, Probe, arena_path, running_nodes, wait_until
+from ros_system import SIM, Probe, arena_path, running_nodes, wait_until
 from turtlebot_controller.policy_runtime import load_policy, save_policy
 from turtlebot_controller.status import status_topic
 

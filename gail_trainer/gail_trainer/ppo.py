@@ -64,7 +64,7 @@ def record_rollouts(cfg: TrainConfig, files: RunFiles) -> list[Path]:
     arena = mission_arena(cfg.mission, cfg.arena or None)
     rollout = run_policy(runtime_actor(load_policy(files.policy)), arena=arena, seeds=rollout_seeds(cfg),
                          n_robots=cfg.robots, episode_seconds=cfg.episode_seconds,
-                         control_period=cfg.control_period, physics_dt=cfg.physics_dt)
+                         control_period=cfg.control_period, physics_dt=cfg.physics_dt, protection=cfg.protection)
     out = files.root / "demos"
     shutil.rmtree(out, ignore_errors=True)
     extra = {"run": str(cfg.out), "policy": str(files.policy)}

@@ -10,3 +10,6 @@ swarm_sim:
     scan_beams: 360          # beams of /robot_i/scan over the full circle
     scan_range_max: 3.0      # m; beams with no robot within it read +inf
     warn_period: 5.0         # wall s between repeated cmd_vel warnings about one robot
+    scan_walls: false        # true: the scan also sees the arena's bounds and walls, as a real lidar does
+    protection: false        # true: every robot behind the real robots' hardware protection layer
+    paused: false            # true: start paused (resume with ~/resume); sensors republished every second

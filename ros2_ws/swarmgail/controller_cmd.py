@@ -158,8 +158,8 @@ def make_watcher():
     from rclpy.node import Node
     from std_msgs.msg import String
 
-    from swarmgail.bags.recorder_node import SESSION_QOS
-    from swarmgail.bags.topics import SESSION
+    from swarm_bags.recorder_node import SESSION_QOS
+    from swarm_bags.topics import SESSION
     from turtlebot_controller.status import StatusBoard, status_topic
 
     class Watcher(Node):

@@ -47,6 +47,8 @@ class Decision:
     """What was wrong with the policy's output (non-finite: stop; out of limits: clamped)."""
     obs: np.ndarray | None = None
     """The observation (10,) the policy acted on (None when stopped for missing inputs)."""
+    newest_age: float | None = None
+    """Seconds from the newest input's stamp (the data's time, not its arrival) to this step."""
 
     @property
     def driving(self) -> bool:
@@ -97,6 +99,8 @@ class ControllerCore:
         self._theta = np.zeros(n)
         self._pose_ns = np.full(n, -1, dtype=np.int64)
         self._seen: dict[str, int] = {}
+        self._stamp: dict[str, int] = {}
+        """Data stamp (ns) of the latest message of each input, as its header says."""
         self._blocked, self._turn = False, 1.0
 
     # -------------------------------------------------------------- inputs
@@ -115,13 +119,17 @@ class ControllerCore:
             out.append("ground_color")
         return tuple(out)
 
-    def on_odom(self, v: float, now_ns: int) -> None:
-        """Forward speed (m/s) from odometry."""
+    def _arrived(self, name: str, now_ns: int, stamp_ns: int | None) -> None:
+        self._seen[name] = now_ns
+        self._stamp[name] = now_ns if stamp_ns is None else stamp_ns
+
+    def on_odom(self, v: float, now_ns: int, stamp_ns: int | None = None) -> None:
+        """Forward speed (m/s) from odometry, arrived at ``now_ns``, stamped ``stamp_ns`` (default: arrival)."""
         self.obs.set_speed(v)
-        self._seen["odom"] = now_ns
+        self._arrived("odom", now_ns, stamp_ns)
 
     def on_scan(self, ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float,
-                now_ns: int) -> None:
+                now_ns: int, stamp_ns: int | None = None) -> None:
         """A LaserScan (m; beam k at ``angle_min + k * angle_increment`` rad in the laser frame).
 
         ValueError (the scan is ignored) if its angles are unusable.
@@ -137,9 +145,9 @@ class ControllerCore:
             r = np.where(r <= range_max, r, np.inf)
             blocked, turn = self.protection.detect(r, a0, angle_increment, range_min)
             self._blocked, self._turn = bool(blocked), float(turn)
-        self._seen["scan"] = now_ns
+        self._arrived("scan", now_ns, stamp_ns)
 
-    def on_pose(self, robot: int, x: float, y: float, yaw: float, now_ns: int) -> None:
+    def on_pose(self, robot: int, x: float, y: float, yaw: float, now_ns: int, stamp_ns: int | None = None) -> None:
         """World pose (m, m, rad) of robot ``robot`` (ignored if non-finite or not in the swarm)."""
         if robot not in self.robots or not np.isfinite((x, y, yaw)).all():
             return
@@ -147,12 +155,13 @@ class ControllerCore:
         self._pos[k] = x, y
         self._theta[k] = yaw
         self._pose_ns[k] = now_ns
+        self._stamp[f"pose of robot {robot}"] = now_ns if stamp_ns is None else stamp_ns
         if k == self._me:
             self.obs.set_pose(x, y, yaw)
 
     def on_color(self, code: int, now_ns: int) -> None:
         self.obs.set_color(code)
-        self._seen["ground_color"] = now_ns
+        self._arrived("ground_color", now_ns, None)
 
     def on_bump(self) -> None:
         """A bumper contact (latched until the next step)."""
@@ -193,4 +202,6 @@ class ControllerCore:
         if self.protection is not None:
             cmd = self.protection.filter(cmd, bumper=bumped, blocked=self._blocked, turn=self._turn)
             protecting = bool(self.protection.active)
-        return Decision(cmd=clamp_action(cmd), protecting=protecting, problem=problem, obs=obs)
+        newest = max(self._stamp[name] for name in self.needed if name in self._stamp)
+        return Decision(cmd=clamp_action(cmd), protecting=protecting, problem=problem, obs=obs,
+                        newest_age=(now_ns - newest) / NS)

@@ -9,7 +9,8 @@ Run on robot i (``turtlebot_controller`` is the console script of a colcon insta
 The node is a thin shell around :class:`~turtlebot_controller.core.ControllerCore`:
 every ``1 / control_rate`` s (node clock) it publishes the core's command on
 ``cmd_vel``, and on ``~/status`` (std_msgs/String, JSON: ``robot``, ``driving``,
-``missing``, ``protecting``, ``events``, ``problem``, ``stamp``) once a second and on
+``missing``, ``protecting``, ``events``, ``problem``, ``newest_age`` (s from the newest
+input's header stamp to the step), ``stamp``) once a second and on
 every change. A stale or missing input stops the robot and is logged once (and once
 again when the robot drives on); a zero command is published on shutdown.
 
@@ -63,7 +64,7 @@ from std_msgs.msg import Bool, String, UInt8
 from swarm_sim_node import topics
 from swarm_sim_node.arena import load_arena
 from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.ros_messages import quaternion_to_yaw
+from swarm_sim_node.ros_messages import quaternion_to_yaw, stamp_to_ns
 from swarm_sim_node.spin import run_node
 from turtlebot_controller.core import ControllerCore, Decision
 from turtlebot_controller.hazards import bumped, hazard_vector_type
@@ -126,8 +127,8 @@ class ControllerNode(Node):
         names = robot_topics(p["namespace"], robot)
         qos = SENSOR_QOS[p["sensor_qos"]]
         now = self._now
-        self.create_subscription(Odometry, names["odom"], lambda m: self.core.on_odom(m.twist.twist.linear.x, now()),
-                                 qos)
+        self.create_subscription(Odometry, names["odom"], lambda m: self.core.on_odom(
+            m.twist.twist.linear.x, now(), _stamp(m)), qos)
         if "scan" in self.core.needed:
             self.create_subscription(LaserScan, names["scan"], self._on_scan, qos)
         if bumper_source == "hazard_detection":
@@ -157,7 +158,7 @@ class ControllerNode(Node):
     def _on_scan(self, msg: LaserScan) -> None:
         try:
             self.core.on_scan(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
-                              self._now())
+                              self._now(), _stamp(msg))
         except ValueError as exc:
             self.get_logger().warning(f"ignoring a malformed scan: {exc}", throttle_duration_sec=5.0)
 
@@ -168,7 +169,7 @@ class ControllerNode(Node):
     def _on_pose(self, robot: int, msg: PoseStamped) -> None:
         q = msg.pose.orientation
         self.core.on_pose(robot, msg.pose.position.x, msg.pose.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w),
-                          self._now())
+                          self._now(), _stamp(msg))
 
     def _control(self) -> None:
         now = self._now()
@@ -208,13 +209,18 @@ class ControllerNode(Node):
             self._status_pub.publish(String(data=json.dumps({
                 "robot": self.robot, "driving": d.driving, "missing": list(d.missing), "protecting": d.protecting,
                 "events": int(guard.events) if guard is not None else 0, "problem": d.problem,
-                "stamp": now / 1e9})))
+                "newest_age": d.newest_age, "stamp": now / 1e9})))
 
     def destroy_node(self) -> None:
         """Stop the robot before leaving: a zero command, acknowledged by the subscribers (up to 1 s)."""
         self._send(np.zeros(2))
         self._cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         super().destroy_node()
+
+
+def _stamp(msg) -> int:
+    """The header stamp (ns) of a message."""
+    return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
 def main(args=None) -> int:

@@ -13,7 +13,7 @@ from std_msgs.msg import String
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS, V_MAX
 from swarm_sim_node.ros_messages import stamp_to_ns
 from swarmgail.orchestrator import NodeSpec
-from tests.ros_system import SIM, Probe, running_nodes, wait_until
+from ros_system import SIM, Probe, running_nodes, wait_until
 from turtlebot_controller.hazards import hazard_vector_type
 from turtlebot_controller.policy_runtime import save_policy
 
