@@ -106,7 +106,7 @@ def test_controller_stack_reaches_the_in_process_return(tmp_path):
         probe.record(status_topic(f"/robot_{i}"), String, convert=lambda m: json.loads(m.data))
         probe.record(f"/robot_{i}/cmd_vel", Twist)
     sim_params = {"robots": ROBOTS, "arena_file": arena_path(MISSION), "seed": SEED, "paused": True,
-                  "cmd_timeout": 2.0, "rate_factor": 1.0}
+                  "cmd_timeout": 2.0, "rate_factor": 2.0}
     ctl = None
     try:
         with running_nodes([SIM], {"swarm_sim": sim_params}, tmp_path / "logs"):
