@@ -19,6 +19,7 @@ SUBCOMMANDS = {
     "train": ("swarmgail.train_cmd", "train a policy: `train gail` from bags or `train ppo` on the reward"),
     "evaluate": ("swarmgail.evaluate_cmd", "evaluate trained runs and plot their returns"),
     "controller": ("swarmgail.controller_cmd", "run a policy's controller nodes (one per robot) on the running sim"),
+    "real": ("swarmgail.real_cmd", "a real-robot session: aggregator on mocap poses, topic checks, optional recording"),
 }
 
 

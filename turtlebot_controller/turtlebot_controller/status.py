@@ -57,3 +57,37 @@ class StatusBoard:
         for r, problem in problems.items():
             parts.append(f"robot {r}: {problem}")
         return "; ".join(parts)
+
+
+class Liveness:
+    """When each robot's topics were last heard from, and which robots are silent.
+
+    Args:
+        robots: robot ids.
+        kinds: topic kinds every robot must publish (e.g. ``("pose", "odom", "scan")``).
+        timeout: seconds after which a topic counts as silent.
+    """
+
+    def __init__(self, robots: Sequence[int], kinds: Sequence[str], *, timeout: float):
+        self.robots, self.kinds, self.timeout = tuple(robots), tuple(kinds), float(timeout)
+        self.last: dict[tuple[int, str], float] = {}
+
+    def heard(self, robot: int, kind: str, now: float) -> None:
+        """A message of ``kind`` from ``robot`` at ``now`` (s, any monotonic clock)."""
+        self.last[(robot, kind)] = now
+
+    def silent(self, now: float) -> dict[int, list[str]]:
+        """{robot: [kinds not heard within the timeout]} for every robot with a silent topic."""
+        out: dict[int, list[str]] = {}
+        for r in self.robots:
+            quiet = [k for k in self.kinds if now - self.last.get((r, k), -float("inf")) > self.timeout]
+            if quiet:
+                out[r] = quiet
+        return out
+
+    def describe(self, now: float) -> str:
+        """``every robot's pose, odom, scan alive`` or ``robot 2 silent: no odom, scan``."""
+        silent = self.silent(now)
+        if not silent:
+            return f"every robot's {', '.join(self.kinds)} alive"
+        return "; ".join(f"robot {r} silent: no {', '.join(kinds)}" for r, kinds in silent.items())
