@@ -114,10 +114,12 @@ def test_controller_stack_reaches_the_in_process_return(tmp_path):
                                     str(tmp_path / "policy"), "--swarm", str(ROBOTS), "--control-rate", "1",
                                     "--no-protection", "--log-dir", str(tmp_path / "ctl"), "--status-period", "5"],
                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-            # every controller's subscriptions are matched before the world starts
-            wait_until(lambda: all(probe.node.count_subscribers(f"/robot_{i}/odom") >= 2 and
-                                   probe.node.count_publishers(f"/robot_{i}/cmd_vel") >= 1 for i in range(ROBOTS)),
-                       60, "the controllers to join the graph")
+            # the world starts once every controller has every input (the paused simulator republishes
+            # its state every second; an idle controller reports what it still misses)
+            def ready(i: int) -> bool:
+                idle = [s for s in probe.received(status_topic(f"/robot_{i}")) if s.get("idle")]
+                return bool(idle) and idle[-1]["missing"] == []
+            wait_until(lambda: all(ready(i) for i in range(ROBOTS)), 90, "every controller to have its inputs")
             assert probe.call("/swarm_sim/resume", Trigger).success
             end = (STEPS + 1) * NS
             wait_until(lambda: all(end in odom[i] for i in range(ROBOTS)), 120, f"odometry stamped {end / NS} s")
@@ -130,7 +132,8 @@ def test_controller_stack_reaches_the_in_process_return(tmp_path):
         probe.close()
     # the controllers drove from their first tick (t = 1 s) on, never short of inputs
     for i in range(ROBOTS):
-        seen = [s for s in probe.received(status_topic(f"/robot_{i}")) if 1.0 <= s["stamp"] <= STEPS + 1]
+        seen = [s for s in probe.received(status_topic(f"/robot_{i}"))
+                if 1.0 <= s["stamp"] <= STEPS + 1 and not s.get("idle")]  # idle: the loaded sim lagged a second
         assert seen and all(s["driving"] for s in seen), f"robot {i}'s controller was not driving: {seen}"
     # robots stood still until the first tick, so the stack's episode runs from t = 1 s
     result = stack_return(odom, NS)

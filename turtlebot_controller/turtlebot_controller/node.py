@@ -11,7 +11,8 @@ every ``1 / control_rate`` s (node clock) it publishes the core's command on
 ``cmd_vel``, and on ``~/status`` (std_msgs/String, JSON: ``robot``, ``driving``,
 ``missing``, ``protecting``, ``events``, ``problem``, ``newest_age`` (s from the newest
 input's header stamp to the step), ``stamp``) once a second and on
-every change. A stale or missing input stops the robot and is logged once (and once
+every change; while no control step runs (a paused simulator's clock stands still) it
+reports ``"idle": true`` with the inputs still missing once a wall second. A stale or missing input stops the robot and is logged once (and once
 again when the robot drives on); a zero command is published on shutdown.
 
 Parameters (defaults in brackets; ``{i}`` in a topic is the robot id):
@@ -55,6 +56,7 @@ import math
 import numpy as np
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -146,7 +148,10 @@ class ControllerNode(Node):
         self._status_pub = self.create_publisher(String, "~/status", 10)
         self._last: Decision | None = None
         self._status_ns = -STATUS_PERIOD_NS
+        self._steps = 0
         self.create_timer(1.0 / rate, self._control)
+        self._steady_steps = -1
+        self.create_timer(1.0, self._idle_status, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"robot {robot}: policy {p['policy']} at {rate:g} Hz on {names['cmd_vel']} "
             f"({'TwistStamped' if self._stamped else 'Twist'}); lidar from {lidar}, bumper from {bumper_source}, "
@@ -171,7 +176,18 @@ class ControllerNode(Node):
         self.core.on_pose(robot, msg.pose.position.x, msg.pose.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w),
                           self._now(), _stamp(msg))
 
+    def _idle_status(self) -> None:
+        """While no control step runs (the clock stands still, e.g. a paused simulator), report the inputs."""
+        if self._steps == self._steady_steps:
+            now = self._now()
+            self._status_pub.publish(String(data=json.dumps({
+                "robot": self.robot, "driving": False, "missing": list(self.core.missing(now)), "protecting": False,
+                "events": 0 if self.core.protection is None else int(self.core.protection.events),
+                "problem": None, "newest_age": None, "stamp": now / 1e9, "idle": True})))
+        self._steady_steps = self._steps
+
     def _control(self) -> None:
+        self._steps += 1
         now = self._now()
         decision = self.core.step(now)
         self._send(decision.cmd)
