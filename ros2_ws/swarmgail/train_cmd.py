@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
             try:
                 names = stack.enter_context(lockstep_nodes(
                     shards, robots=cfg.robots, arena_file=cfg.arena or default_arena_path(cfg.mission),
-                    physics_dt=cfg.physics_dt, control_period=cfg.control_period))
+                    physics_dt=cfg.physics_dt, control_period=cfg.control_period,
+                    protection=cfg.protection))
             except DomainBusy as exc:
                 print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
                 return 1

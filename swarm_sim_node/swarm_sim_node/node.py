@@ -27,13 +27,19 @@ parameter if it was changed since the last spawn, else from the next seed, in th
 arena read again from ``arena_file``; the ``seed`` parameter then holds the seed in
 use. A reset takes one physics step of clock time without physics, and the new
 state is published at once with that fresh stamp (so no stamp names two states).
-``~/pause`` and ``~/resume`` (Trigger) stop and restart the physics and the clock.
+``~/pause`` and ``~/resume`` (Trigger) stop and restart the physics and the clock. With
+``paused`` the node starts paused; while paused it republishes the clock and the
+(unchanged) sensors every second, so nodes that join meanwhile see the world they
+will start in.
 
 Parameters (``ros2_ws/config/swarm_sim.yaml``): ``robots``, ``arena_file`` ("" = the
 empty 4 m x 4 m arena), ``seed``, ``physics_dt`` (s), ``rate_factor`` (simulated seconds
 per wall second; 0 = as fast as possible; may be changed while running),
 ``publish_rate`` (Hz), ``cmd_timeout`` (s), ``cmd_vel_stamped``, ``scan_beams``,
-``scan_range_max`` (m), ``warn_period`` (s).
+``scan_range_max`` (m), ``warn_period`` (s), ``scan_walls`` (the scan also sees the
+arena's bounds and walls, as a real lidar does; default false, the reference tool's
+robots-only scan) and ``protection`` (every robot behind the real robots' hardware
+protection layer, :mod:`swarm_sim_node.protection`).
 """
 from __future__ import annotations
 
@@ -59,10 +65,11 @@ from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.cdr_cache import Field, SerializedMessages
 from swarm_sim_node.engine import SwarmSim
+from swarm_sim_node.protection import HardwareProtection
 from swarm_sim_node.qos import publisher_events, subscription_events
 from swarm_sim_node.robot_model import V_MAX, W_MAX
 from swarm_sim_node.ros_messages import seconds_to_ns, split_ns, yaw_to_quaternion
-from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, beam_angles, cast_scan
+from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, arena_segments, beam_angles, cast_scan, cast_walls
 from swarm_sim_node.spin import run_node
 from swarm_sim_node.watchdog import CommandWatchdog
 
@@ -87,14 +94,15 @@ class SwarmSimNode(Node):
         self._warn_period = p["warn_period"]
         self._beams = p["scan_beams"]
         self._range_max = p["scan_range_max"]
+        self._scan_walls = bool(p["scan_walls"])
+        self._protection = bool(p["protection"])
 
         self._arena_file = p["arena_file"]
         self._seed = p["seed"]
-        self.sim = SwarmSim(self._load_arena(self._arena_file), n_envs=1, n_robots=self.n_robots,
-                            physics_dt=self.physics_dt, seed=self._seed)
+        self.sim = self._make_sim(self._load_arena(self._arena_file), self._seed)
         self.steps = 0
         """Physics steps since the node started; the clock is ``steps * physics_dt``."""
-        self.paused = False
+        self.paused = bool(p["paused"])
         self._watchdog = CommandWatchdog(n_robots=self.n_robots, physics_dt=self.physics_dt,
                                          timeout=p["cmd_timeout"])
         self._last_warning = np.full((self.n_robots, 2), -math.inf)
@@ -108,6 +116,7 @@ class SwarmSimNode(Node):
         self.create_service(Trigger, "~/resume", self._on_resume)
         self._timer = None
         self._start_timer(p["rate_factor"])
+        self.create_timer(1.0, self._while_paused)
         self.add_on_set_parameters_callback(self._check_parameters)
         self._publish_sensors()
         self.get_logger().info(
@@ -123,7 +132,8 @@ class SwarmSimNode(Node):
             ("robots", 3, True), ("arena_file", "", False), ("seed", 0, False), ("physics_dt", 0.1, True),
             ("rate_factor", 1.0, False), ("publish_rate", 10.0, True), ("cmd_timeout", 0.5, False),
             ("cmd_vel_stamped", False, True), ("scan_beams", SCAN_BEAMS, True),
-            ("scan_range_max", SCAN_RANGE_MAX, True), ("warn_period", 5.0, False),
+            ("scan_range_max", SCAN_RANGE_MAX, True), ("warn_period", 5.0, False), ("scan_walls", False, True),
+            ("protection", False, True), ("paused", False, True),
         ):
             values[name] = self.declare_parameter(name, default, READ_ONLY if read_only else None).value
         problems = [self._parameter_problem(name, value) for name, value in values.items()]
@@ -163,6 +173,11 @@ class SwarmSimNode(Node):
             elif p.name == "warn_period":
                 self._warn_period = float(p.value)
         return SetParametersResult(successful=True)
+
+    def _make_sim(self, arena: Arena, seed: int) -> SwarmSim:
+        guard = HardwareProtection(shape=(1, self.n_robots)) if self._protection else None
+        return SwarmSim(arena, n_envs=1, n_robots=self.n_robots, physics_dt=self.physics_dt, seed=seed,
+                        protection=guard)
 
     def _load_arena(self, path: str) -> Arena:
         return load_arena(path, self.n_robots) if path else DEFAULT_ARENA
@@ -251,6 +266,11 @@ class SwarmSimNode(Node):
         if self.steps % self._publish_every == 0:
             self._publish_sensors()
 
+    def _while_paused(self) -> None:
+        if self.paused:
+            self._clock_pub.publish(self._clock_msg)
+            self._publish_sensors()
+
     def _tick_clock(self) -> None:
         """Advance the clock by one physics step and publish it."""
         self.steps += 1
@@ -268,8 +288,11 @@ class SwarmSimNode(Node):
         color = sim.ground_color()[0].tolist()
         scans = any(pub.get_subscription_count() for pub in self._scan_pubs)
         if scans:
-            self._scan_data.set("ranges", cast_scan(sim.pos, sim.theta, beams=self._beams,
-                                                    range_max=self._range_max)[0])
+            ranges = cast_scan(sim.pos, sim.theta, beams=self._beams, range_max=self._range_max)[0]
+            if self._scan_walls:
+                ranges = np.minimum(ranges, cast_walls(sim.pos, sim.theta, arena_segments(sim.arena),
+                                                       beams=self._beams, range_max=self._range_max)[0])
+            self._scan_data.set("ranges", ranges)
         for data in (self._odom_data, self._pose_data, self._scan_data):
             data.set("sec", sec)
             data.set("nanosec", nanosec)
@@ -280,7 +303,7 @@ class SwarmSimNode(Node):
             data.set("qz", qz)
             data.set("qw", qw)
         self._odom_data.set("v", sim.speed[0])
-        self._odom_data.set("w", sim.cmd[0, :, 1])
+        self._odom_data.set("w", sim.applied[0, :, 1])
         for i in range(self.n_robots):
             self._odom_pubs[i].publish(self._odom_data.data(i))
             if scans:
@@ -302,7 +325,7 @@ class SwarmSimNode(Node):
             response.success, response.message = False, f"reset refused, arena_file {path!r}: {exc}"
             self.get_logger().error(response.message)
             return response
-        self.sim = SwarmSim(arena, n_envs=1, n_robots=self.n_robots, physics_dt=self.physics_dt, seed=seed)
+        self.sim = self._make_sim(arena, seed)
         self._seed, self._arena_file = seed, path
         self.set_parameters([Parameter("seed", value=seed)])
         self._watchdog.clear()
