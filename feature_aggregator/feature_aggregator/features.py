@@ -108,6 +108,10 @@ VISITS_WHITE_WHITE, VISITS_WHITE_BLACK, VISITS_BLACK_WHITE, VISITS_BLACK_BLACK =
 COLOR_TRAVEL_TIME = VISITS.stop
 assert COLOR_TRAVEL_TIME == N_FEATURES - 1
 assert FEATURE_LABELS[VISITS_BLACK_WHITE] == "visits_black_white"
+FEATURE_GROUPS = {"speed": (AVERAGE_SPEED,), "grouping": (GROUPING,),
+                  "coverage": tuple(range(COVERAGE.start, COVERAGE.stop)),
+                  "visits": tuple(range(VISITS.start, VISITS.stop)), "travel": (COLOR_TRAVEL_TIME,)}
+"""Feature indices of each group of the paper's features (for ablations and per-group distances)."""
 
 _NONE = -1  # "no colour": before the first update / no last patch
 

@@ -22,6 +22,7 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+from feature_aggregator.features import FEATURE_GROUPS
 from swarm_sim_node.missions import MISSIONS
 
 ALGOS = ("gail", "ppo")
@@ -99,6 +100,14 @@ class TrainConfig:
     """Discriminator updates per round."""
     demo_batch_size: int = 256
     """Expert (and as many generator) samples per discriminator update."""
+    disc_spectral_norm: bool = False
+    """Beyond the paper: spectral normalisation of the discriminator's linear layers (Miyato et al. 2018)."""
+    disc_input_noise: float = 0.0
+    """Beyond the paper: std of Gaussian noise added to the discriminator's normalised inputs while it trains."""
+    disc_drop: tuple[str, ...] = ()
+    """Feature groups the discriminator does not see, comma-separated: speed, grouping, coverage, visits, travel."""
+    bc_epochs: int = 0
+    """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
     torch_threads: int = 1
     """Torch intra-op threads (the simulator and the networks are small)."""
 
@@ -107,6 +116,7 @@ class TrainConfig:
         self.sim_nodes = _as_tuple(self.sim_nodes, str)
         self.policy_hidden = _as_tuple(self.policy_hidden, int)
         self.disc_hidden = _as_tuple(self.disc_hidden, int)
+        self.disc_drop = _as_tuple(self.disc_drop, str)
         problems = self.problems()
         if problems:
             raise ValueError("; ".join(problems))
@@ -128,6 +138,14 @@ class TrainConfig:
                      "n_epochs", "minibatches", "disc_updates", "demo_batch_size", "torch_threads"):
             if getattr(self, name) < 1:
                 out.append(f"{name}: must be >= 1, got {getattr(self, name)}")
+        if bad := [g for g in self.disc_drop if g not in FEATURE_GROUPS]:
+            out.append(f"disc_drop: unknown feature groups {bad}; expected some of {', '.join(FEATURE_GROUPS)}")
+        elif len(set(self.disc_drop)) == len(FEATURE_GROUPS):
+            out.append("disc_drop: the discriminator needs at least one feature group")
+        if self.bc_epochs < 0:
+            out.append(f"bc_epochs: must be >= 0, got {self.bc_epochs}")
+        if not (math.isfinite(self.disc_input_noise) and self.disc_input_noise >= 0):
+            out.append(f"disc_input_noise: must be a number >= 0, got {self.disc_input_noise}")
         for name in ("episode_seconds", "control_period", "physics_dt", "learning_rate", "disc_lr", "ros_timeout"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -205,6 +223,15 @@ def _as_tuple(value, kind) -> tuple:
     return tuple(kind(v.strip()) if isinstance(v, str) else kind(v) for v in value)
 
 
+def _parse_bool(text: str) -> bool:
+    value = text.strip().lower()
+    if value in ("1", "true", "yes", "on"):
+        return True
+    if value in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+
+
 def field_docs(cls=TrainConfig) -> dict[str, str]:
     """The docstring under each field of a dataclass, read from its source."""
     tree = ast.parse(inspect.getsource(cls))
@@ -227,10 +254,11 @@ def add_config_arguments(parser: argparse.ArgumentParser, *, algo: str, skip: tu
             continue
         kind = hints[f.name]
         default = getattr(defaults, f.name)
-        conv = str if typing.get_origin(kind) is tuple else kind
+        conv = str if typing.get_origin(kind) is tuple else _parse_bool if kind is bool else kind
         shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
         help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {shown})")
-        metavar = "LIST" if conv is str and kind is not str else {int: "N", float: "X"}.get(kind, f.name.upper())
+        metavar = "LIST" if conv is str and kind is not str else {int: "N", float: "X", bool: "BOOL"}.get(
+            kind, f.name.upper())
         parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=conv, required=f.name in required,
                             default=None, help=help_text, metavar=metavar)
     parser.set_defaults(algo=algo)

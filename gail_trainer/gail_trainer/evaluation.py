@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm_sim_node.missions import MISSIONS
+from swarm_bags.rollout import Rollout
 from turtlebot_controller.policy_runtime import load_policy
 
 from .config import TrainConfig
@@ -72,17 +73,26 @@ def evaluation_seeds(files: RunFiles, cfg: TrainConfig) -> tuple[int, ...]:
     return tuple(episode_seed(cfg.seed + EVAL_SEED_OFFSET, k) for k in range(cfg.eval_episodes))
 
 
+def policy_rollout(path: str | Path, cfg: TrainConfig, seeds: Sequence[int]) -> Rollout:
+    """Episodes (one env per seed) of the exported policy at ``path`` in ``cfg``'s arena and timing."""
+    arena = mission_arena(cfg.mission, cfg.arena or None)
+    return run_policy(runtime_actor(load_policy(path)), arena=arena, seeds=seeds, n_robots=cfg.robots,
+                      episode_seconds=cfg.episode_seconds, control_period=cfg.control_period,
+                      physics_dt=cfg.physics_dt)
+
+
 def evaluate_policy(path: str | Path, cfg: TrainConfig, seeds: Sequence[int]) -> np.ndarray:
     """Mission returns (len(seeds),) of the exported policy at ``path``, one episode per seed."""
-    arena = mission_arena(cfg.mission, cfg.arena or None)
-    rollout = run_policy(runtime_actor(load_policy(path)), arena=arena, seeds=seeds, n_robots=cfg.robots,
-                         episode_seconds=cfg.episode_seconds, control_period=cfg.control_period,
-                         physics_dt=cfg.physics_dt)
-    return rollout.returns
+    return policy_rollout(path, cfg, seeds).returns
 
 
 def evaluate_run(run: str | Path) -> list[EvalRow]:
     """Rows for the demonstrations (GAIL runs), the first (snapshot 0) and the final policy of ``run``."""
+    return evaluate_run_rollouts(run)[0]
+
+
+def evaluate_run_rollouts(run: str | Path) -> tuple[list[EvalRow], dict[str, Rollout]]:
+    """:func:`evaluate_run`'s rows and the evaluation rollouts of the ``first`` and ``final`` policies."""
     files = RunFiles(run)
     if not files.config.is_file():
         raise FileNotFoundError(f"{run}: not a run directory (no config.json)")
@@ -98,9 +108,10 @@ def evaluate_run(run: str | Path) -> list[EvalRow]:
 
     if cfg.algo == "gail" and files.demonstrations.is_file():
         add("demonstration", json.loads(files.demonstrations.read_text())["returns"])
-    add("first", evaluate_policy(files.snapshot(0), cfg, seeds))
-    add("final", evaluate_policy(files.policy, cfg, seeds))
-    return rows
+    rollouts = {"first": policy_rollout(files.snapshot(0), cfg, seeds), "final": policy_rollout(files.policy, cfg, seeds)}
+    for stage, rollout in rollouts.items():
+        add(stage, rollout.returns)
+    return rows, rollouts
 
 
 def write_csv(rows: Sequence[EvalRow], path: str | Path) -> Path:

@@ -25,7 +25,7 @@ from stable_baselines3 import PPO
 
 from .config import TrainConfig
 from .demonstrations import Demonstrations
-from .networks import SwarmDiscriminator
+from .networks import discriminator
 from .run_files import RunFiles, open_run
 from .sim_backend import SimBackend
 from .training import RoundRunner, make_env, make_ppo
@@ -51,7 +51,7 @@ def train_gail(cfg: TrainConfig, demonstrations: Demonstrations, *, backend: Sim
     write_demonstration_info(files, demonstrations)
     env = make_env(cfg, backend)
     model = make_ppo(cfg, env)
-    net = SwarmDiscriminator(env.observation_space, env.action_space, hidden=cfg.disc_hidden)
+    net = discriminator(cfg, env.observation_space, env.action_space)
     batch = cfg.demo_batch_size
     if demonstrations.n_transitions < batch:
         warnings.warn(f"demo_batch_size {batch} exceeds the {demonstrations.n_transitions} demonstration "
@@ -88,10 +88,29 @@ def train_gail(cfg: TrainConfig, demonstrations: Demonstrations, *, backend: Sim
         out["gen_disc_reward"] = float(np.mean(rewards)) if rewards else None
         return out
 
+    def warm_start() -> None:
+        behaviour_cloning(cfg, runner.model, demonstrations, logger)
+
     try:
-        return runner.run(train_round)
+        return runner.run(train_round, warm_start=warm_start if cfg.bc_epochs else None)
     finally:
         env.close()
+
+
+def behaviour_cloning(cfg: TrainConfig, model: PPO, demonstrations: Demonstrations, logger) -> None:
+    """Beyond the paper: ``cfg.bc_epochs`` epochs of behaviour cloning of the demonstrations into ``model.policy``.
+
+    ``imitation``'s BC (negative log-likelihood of the demonstrated, normalised actions
+    under the policy's Gaussian, from the local observation the policy reads).
+    """
+    from imitation.algorithms import bc
+    from imitation.data import rollout as imitation_rollout
+
+    transitions = imitation_rollout.flatten_trajectories(list(demonstrations.trajectories))
+    trainer = bc.BC(observation_space=model.observation_space, action_space=model.action_space,
+                    demonstrations=transitions, policy=model.policy, rng=np.random.default_rng(cfg.seed),
+                    batch_size=min(cfg.demo_batch_size, len(transitions)), device="cpu", custom_logger=logger)
+    trainer.train(n_epochs=cfg.bc_epochs, progress_bar=False, log_interval=10**9)
 
 
 def write_demonstration_info(files: RunFiles, demos: Demonstrations) -> None:

@@ -115,11 +115,18 @@ class RoundRunner:
 
     # ------------------------------------------------------------------ loop
 
-    def run(self, train_round: Callable[[], Mapping[str, float]]) -> Path:
-        """Call ``train_round()`` (-> the round's metrics) for the remaining rounds; export the final policy."""
+    def run(self, train_round: Callable[[], Mapping[str, float]], *,
+            warm_start: Callable[[], None] | None = None) -> Path:
+        """Call ``train_round()`` (-> the round's metrics) for the remaining rounds; export the final policy.
+
+        ``warm_start()`` runs once in a new run, after the initial snapshot (so policy_000
+        stays the untrained policy) and before the first round.
+        """
         cfg, files = self.cfg, self.files
         if self.start_round == 0:
             self.snapshot(0, 0)
+            if warm_start is not None:
+                warm_start()
         if self._resume_episode is not None:  # the episode in progress at the checkpoint restarts
             self.env.episodes = self._resume_episode
         log = RoundLog(files, columns=self.columns, start_round=self.start_round)

@@ -18,6 +18,7 @@ SUBCOMMANDS = {
     "bag": ("swarmgail.bag_cmd", "inspect (info) or repair (recover) a bag"),
     "train": ("swarmgail.train_cmd", "train a policy: `train gail` from bags or `train ppo` on the reward"),
     "evaluate": ("swarmgail.evaluate_cmd", "evaluate trained runs and plot their returns"),
+    "experiment": ("swarmgail.experiment_cmd", "run the paper's experiment grid on Ray and write its report"),
 }
 
 

@@ -1,0 +1,202 @@
+"""Run a DAG of jobs on Ray: local on this machine's cores by default, or on a cluster.
+
+:func:`run_jobs` submits every job whose dependencies are done, at most one per
+CPU of the Ray cluster at a time (each job is single-threaded), and waits. A job
+whose done marker (``OUT/jobs/<id>.json``) exists with the same parameter key is
+not run again, so an interrupted grid resumes by running the same command: the
+jobs that finished are skipped, a half-finished training run resumes from its
+newest checkpoint. A failed job is reported and its dependants are skipped; the
+others go on.
+
+``address`` (or ``RAY_ADDRESS``) connects to a running Ray cluster instead of
+starting a local one; the workers must see the experiment directory at the same
+path (a shared file system) and have the packages installed.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .grid import Job
+from .jobs import run_job
+
+
+class ExperimentConflict(RuntimeError):
+    """The experiment directory holds a finished job with other parameters."""
+
+
+@dataclass
+class Progress:
+    """Counts of a grid's jobs and an estimate of the time left."""
+
+    total: int
+    done: int = 0
+    skipped: int = 0
+    """Done before this session (markers on disk)."""
+    running: int = 0
+    failed: int = 0
+    blocked: int = 0
+    """Not run because a dependency failed."""
+    eta_seconds: float | None = None
+    seconds_by_kind: dict[str, list[float]] = field(default_factory=dict)
+
+    @property
+    def left(self) -> int:
+        return self.total - self.done - self.running - self.failed - self.blocked
+
+    def line(self) -> str:
+        eta = "?" if self.eta_seconds is None else _duration(self.eta_seconds)
+        extra = f", {self.failed} failed, {self.blocked} blocked" if self.failed or self.blocked else ""
+        return (f"[{time.strftime('%H:%M:%S')}] {self.done}/{self.total} done ({self.skipped} before), "
+                f"{self.running} running, {self.left} left{extra}; ETA {eta}")
+
+
+def _duration(seconds: float) -> str:
+    seconds = max(0.0, seconds)
+    return f"{seconds / 60:.1f} min" if seconds < 3600 else f"{seconds / 3600:.1f} h"
+
+
+def read_marker(job: Job, out: str | Path) -> dict | None:
+    """The done marker of ``job``, or None; raises :class:`ExperimentConflict` if it has another key."""
+    path = job.marker(out)
+    if not path.is_file():
+        return None
+    marker = json.loads(path.read_text())
+    if marker.get("key") != job.key:
+        raise ExperimentConflict(f"{path}: job {job.id} finished with other parameters; use another --out "
+                                 f"or delete the experiment directory")
+    return marker
+
+
+def execute(job: Job, out: str, runner: Callable[[Job], dict] = run_job) -> dict:
+    """Run one job (in a Ray worker) and write its done marker atomically; the marker."""
+    start = time.time()
+    result = runner(job)
+    marker = {"id": job.id, "kind": job.kind, "key": job.key, "seconds": time.time() - start,
+              "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "pid": os.getpid(), "result": result}
+    path = job.marker(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(marker, indent=2) + "\n")
+    os.replace(tmp, path)
+    return marker
+
+
+def estimate(progress: Progress, remaining: Sequence[Job], running_since: Sequence[tuple[Job, float]],
+             slots: int) -> float | None:
+    """Seconds left: mean duration of each kind's finished jobs x the jobs left, spread over ``slots``."""
+    means = {k: sum(v) / len(v) for k, v in progress.seconds_by_kind.items() if v}
+    if not means:
+        return None
+    fallback = max(means.values())
+    now = time.time()
+    work = sum(means.get(j.kind, fallback) for j in remaining)
+    work += sum(max(0.0, means.get(j.kind, fallback) - (now - t0)) for j, t0 in running_since)
+    return work / max(1, slots)
+
+
+def connect(address: str | None = None, num_cpus: int | None = None) -> bool:
+    """Start or join Ray unless it is running in this process; whether this call started it."""
+    import ray
+
+    if ray.is_initialized():
+        return False
+    address = address or os.environ.get("RAY_ADDRESS") or None
+    if address:
+        ray.init(address=address, log_to_driver=False)
+    else:
+        ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+    return True
+
+
+def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None, num_cpus: int | None = None,
+             runner: Callable[[Job], dict] = run_job, retries: int = 0, report: Callable[[str], None] = print,
+             interval: float = 10.0) -> Progress:
+    """Run the jobs not yet done, dependencies first; returns the final counts.
+
+    Args:
+        jobs: the DAG (dependencies named by job id; they must be in ``jobs``).
+        out: the experiment directory (done markers in ``out/jobs``).
+        address: a Ray cluster to join (default: ``RAY_ADDRESS``, else a local Ray on ``num_cpus`` cores).
+        num_cpus: cores of the local Ray (default: all).
+        runner: the function a worker calls with each job (default :func:`~.jobs.run_job`).
+        retries: Ray's retries of a job whose worker died (the retry resumes from the checkpoint).
+        report: where the progress lines go.
+        interval: seconds between progress lines while nothing finishes.
+    """
+    import ray
+
+    out = str(out)
+    ids = {j.id for j in jobs}
+    if missing := sorted({d for j in jobs for d in j.deps} - ids):
+        raise ValueError(f"jobs: dependencies {missing} are not jobs of the grid")
+    progress = Progress(total=len(jobs))
+    done: set[str] = set()
+    for job in jobs:
+        marker = read_marker(job, out)
+        if marker is not None:
+            done.add(job.id)
+            progress.seconds_by_kind.setdefault(job.kind, []).append(float(marker["seconds"]))
+    progress.done = progress.skipped = len(done)
+    owned = connect(address, num_cpus)
+    session = {"start": time.time(), "skipped": len(done), "total": len(jobs), "load": os.getloadavg()[0],
+               "cpus": os.cpu_count()}
+    task = ray.remote(num_cpus=1, max_retries=retries)(execute)
+    pending: dict = {}  # ObjectRef -> (job, start time)
+    failed: set[str] = set()
+    waiting = [j for j in jobs if j.id not in done]
+    last = 0.0
+    try:
+        slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        while waiting or pending:
+            for job in list(waiting):
+                if any(d in failed for d in job.deps):
+                    waiting.remove(job)
+                    failed.add(job.id)
+                    progress.blocked += 1
+                elif len(pending) < slots and all(d in done for d in job.deps):
+                    waiting.remove(job)
+                    pending[task.remote(job, out, runner)] = (job, time.time())
+            progress.running = len(pending)
+            now = time.time()
+            if now - last >= interval:
+                progress.eta_seconds = estimate(progress, waiting, list(pending.values()), slots)
+                report(progress.line())
+                last = now
+            if not pending:
+                if waiting:
+                    raise ValueError(f"jobs: circular dependencies among {[j.id for j in waiting]}")
+                continue
+            finished, _ = ray.wait(list(pending), num_returns=1, timeout=interval)
+            for ref in finished:
+                job, _ = pending.pop(ref)
+                try:
+                    marker = ray.get(ref)
+                except Exception as exc:  # the job's own error, or its worker died
+                    failed.add(job.id)
+                    progress.failed += 1
+                    report(f"job {job.id} failed: {type(exc).__name__}: {str(exc).strip().splitlines()[-3:]}")
+                else:
+                    done.add(job.id)
+                    progress.done += 1
+                    progress.seconds_by_kind.setdefault(job.kind, []).append(float(marker["seconds"]))
+                last = 0.0
+        progress.running = 0
+        progress.eta_seconds = 0.0
+        report(progress.line())
+    except KeyboardInterrupt:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        session.update(end=time.time(), done=progress.done, failed=progress.failed)
+        Path(out).mkdir(parents=True, exist_ok=True)
+        with open(Path(out) / "engine.jsonl", "a") as fh:
+            fh.write(json.dumps(session) + "\n")
+        if owned:
+            ray.shutdown()
+    return progress

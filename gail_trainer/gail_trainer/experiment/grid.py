@@ -1,0 +1,194 @@
+"""The paper's experiment grid as a list of jobs with dependencies (a DAG), and where each writes.
+
+Protocol (paper section IV-D): per mission, one PPO run on the mission reward whose
+``eval_episodes`` rollouts become demonstration bags (source ``ppo``); per mission,
+demonstration source and seed, one GAIL run (source ``scripted``: the shipped bag
+``bags/<mission>/demo`` replayed into 5 rollouts); the initial and final policy of
+every GAIL run evaluated ``eval_episodes`` times; per mission the trivial policies
+(:mod:`.trivial`). A *variant* is a named set of trainer options (:data:`VARIANTS`);
+``paper`` is the paper's configuration, the others run on :data:`VARIANT_TARGETS`.
+
+Layout of an experiment directory ``OUT``::
+
+    experiment.json                          the spec and every job's configuration
+    jobs/<job id>.json                       done marker of a finished job (seconds, result)
+    engine.jsonl                             one line per engine session (start, end, counts)
+    runs/ppo/<mission>/                      PPO run; demos/rollout_K are its bags
+    runs/<variant>/<mission>/<source>/seed<K>/  GAIL run; evaluation.csv, features.npz
+    trivial/<mission>/                       trivial.csv, features.npz
+    REPORT.md, plots/                        the report (:mod:`.report`)
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from swarm_sim_node.missions import MISSIONS
+
+from ..config import TrainConfig
+
+SOURCES = ("scripted", "ppo")
+"""Demonstration sources of the grid: the shipped (scripted) bags and PPO rollouts."""
+VARIANTS: dict[str, dict] = {
+    "paper": {},
+    "spectral_norm": {"disc_spectral_norm": True},
+    "input_noise": {"disc_input_noise": 0.5},
+    "bc_warm_start": {"bc_epochs": 20},
+    "long": {"budget_factor": 3},
+}
+"""Trainer options of each variant (``budget_factor`` multiplies the preset's timesteps)."""
+VARIANT_TARGETS = {"controlled_speed": SOURCES, "dispersion": SOURCES, "foraging": SOURCES,
+                   "aggregation": ("scripted",)}
+"""(mission, sources) the non-paper variants run on: what the paper could not imitate."""
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Budgets of a grid."""
+
+    runs: int
+    """GAIL runs (seeds) per mission, source and variant."""
+    gail: dict
+    """TrainConfig overrides of the GAIL runs."""
+    ppo: dict
+    """TrainConfig overrides of the PPO runs."""
+
+
+QUICK_ROUND = 32 * 3 * 51
+"""Agent steps of one round of 32 envs of 3 robots (51 steps)."""
+PRESETS = {
+    "full": Preset(runs=5, gail={}, ppo={}),
+    "quick": Preset(runs=2, gail={"timesteps": 16 * QUICK_ROUND, "envs": 32, "snapshots": 8},
+                    ppo={"timesteps": 30 * QUICK_ROUND, "envs": 32, "snapshots": 5}),
+}
+"""``full``: the paper's protocol (TrainConfig defaults: 1M agent steps of 64 envs, 100 snapshots;
+PPO the same). ``quick``: 2 runs, 16 GAIL and 30 PPO rounds of 32 envs: a check of the whole
+pipeline, not a result."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """One unit of work: ``kind`` is ppo, gail, eval or trivial; ``params`` is JSON."""
+
+    id: str
+    kind: str
+    params: dict
+    deps: tuple[str, ...] = ()
+
+    @property
+    def key(self) -> str:
+        """Hash of the job's parameters: a done marker with another key belongs to another experiment."""
+        return hashlib.sha256(json.dumps(self.params, sort_keys=True).encode()).hexdigest()[:16]
+
+    def marker(self, out: str | Path) -> Path:
+        """The done-marker file of this job in experiment directory ``out``."""
+        return Path(out) / "jobs" / (self.id.replace("/", "__") + ".json")
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """What to run: missions x sources x runs (seeds 0..runs-1) for each variant, at a preset's budget."""
+
+    out: str
+    missions: tuple[str, ...] = MISSIONS
+    sources: tuple[str, ...] = SOURCES
+    runs: int | None = None
+    """Seeds per cell (default: the preset's)."""
+    preset: str = "full"
+    variants: tuple[str, ...] = ("paper",)
+    eval_episodes: int = 5
+    trivial_episodes: int = 10
+    overrides: dict = field(default_factory=dict)
+    """TrainConfig overrides of every run (GAIL and PPO), applied after the preset (tests: tiny budgets)."""
+
+    def __post_init__(self) -> None:
+        problems = []
+        if bad := [m for m in self.missions if m not in MISSIONS]:
+            problems.append(f"missions: unknown {bad}; expected some of {', '.join(MISSIONS)}")
+        if bad := [s for s in self.sources if s not in SOURCES]:
+            problems.append(f"sources: unknown {bad}; expected some of {', '.join(SOURCES)}")
+        if bad := [v for v in self.variants if v not in VARIANTS]:
+            problems.append(f"variants: unknown {bad}; expected some of {', '.join(VARIANTS)}")
+        if self.preset not in PRESETS:
+            problems.append(f"preset: unknown {self.preset!r}; expected one of {', '.join(PRESETS)}")
+        if self.runs is not None and self.runs < 1:
+            problems.append(f"runs: must be >= 1, got {self.runs}")
+        if not (self.missions and self.sources and self.variants):
+            problems.append("missions, sources and variants must not be empty")
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    @property
+    def n_runs(self) -> int:
+        return self.runs if self.runs is not None else PRESETS[self.preset].runs
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def run_dir(out: str | Path, variant: str, mission: str, source: str, seed: int) -> Path:
+    """The GAIL run directory of one grid cell and seed."""
+    return Path(out) / "runs" / variant / mission / source / f"seed{seed}"
+
+
+def ppo_dir(out: str | Path, mission: str) -> Path:
+    return Path(out) / "runs" / "ppo" / mission
+
+
+def trivial_dir(out: str | Path, mission: str) -> Path:
+    return Path(out) / "trivial" / mission
+
+
+def cells(spec: ExperimentSpec) -> list[tuple[str, str, str]]:
+    """(variant, mission, source) of every GAIL cell, in report order."""
+    out = []
+    for variant in spec.variants:
+        for mission in spec.missions:
+            for source in spec.sources:
+                if variant == "paper" or source in VARIANT_TARGETS.get(mission, ()):
+                    out.append((variant, mission, source))
+    return out
+
+
+def _config(spec: ExperimentSpec, algo: str, **values) -> dict:
+    preset = PRESETS[spec.preset]
+    options = {**(preset.gail if algo == "gail" else preset.ppo), **spec.overrides, **values}
+    factor = options.pop("budget_factor", 1)
+    cfg = TrainConfig(algo=algo, eval_episodes=spec.eval_episodes, torch_threads=1, **options)
+    if factor != 1:
+        cfg = dataclasses.replace(cfg, timesteps=cfg.timesteps * factor)
+    return cfg.to_dict()
+
+
+def build_jobs(spec: ExperimentSpec) -> list[Job]:
+    """Every job of the grid, dependencies before dependants."""
+    from swarm_sim_node.workspace import BAG_DIR
+
+    out = Path(spec.out)
+    grid = cells(spec)
+    jobs: list[Job] = []
+    ppo_missions = sorted({m for _, m, s in grid if s == "ppo"}, key=MISSIONS.index)
+    for mission in ppo_missions:
+        jobs.append(Job(f"ppo/{mission}", "ppo", {"config": _config(spec, "ppo", mission=mission,
+                                                                     out=str(ppo_dir(out, mission)))}))
+    for mission in dict.fromkeys(m for _, m, _ in grid):
+        jobs.append(Job(f"trivial/{mission}", "trivial",
+                        {"mission": mission, "out": str(trivial_dir(out, mission)), "episodes": spec.trivial_episodes}))
+    for variant, mission, source in grid:
+        if source == "ppo":
+            demos = tuple(str(ppo_dir(out, mission) / "demos" / f"rollout_{k}") for k in range(spec.eval_episodes))
+            deps: tuple[str, ...] = (f"ppo/{mission}",)
+        else:
+            demos, deps = (str(BAG_DIR / mission / "demo"),), ()
+        for seed in range(spec.n_runs):
+            name = f"{variant}/{mission}/{source}/{seed}"
+            path = run_dir(out, variant, mission, source, seed)
+            cfg = _config(spec, "gail", mission=mission, out=str(path), demos=demos, demo_source=source, seed=seed,
+                          **VARIANTS[variant])
+            jobs.append(Job(f"gail/{name}", "gail", {"config": cfg}, deps))
+            jobs.append(Job(f"eval/{name}", "eval", {"run": str(path), "variant": variant, "seed": seed},
+                            (f"gail/{name}",)))
+    return jobs

@@ -1,0 +1,354 @@
+"""The report of an experiment directory: ``REPORT.md``, ``scores.csv`` and the violin plots in ``plots/``.
+
+Per (variant, mission, source) cell, from the runs' ``evaluation.csv`` and ``features.npz``:
+
+* returns of the demonstrations (each distinct rollout once), of the initial policies
+  (``pi_0``) and of the final ones: mean, std and n (evaluations over all runs);
+* the normalised score ``(F - I) / (D - I)`` of the mean final (F), initial (I) and
+  demonstration (D) returns, with a 95 % bootstrap confidence interval over runs
+  (runs resampled with replacement; F and I from the same resampled runs);
+* the score against the best trivial policy that is not the demonstrated behaviour,
+  ``(F - B) / (D - B)`` with B that policy's mean return: 1 = as good as the
+  demonstration, 0 = no better than a swarm that does something trivial;
+* the feature distance (:mod:`.feature_distance`) of the final and initial policies
+  and of each trivial policy to the demonstrations (mean over runs), with per-feature
+  scales from the demonstrations and the mission's trivial rollouts.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from swarm_sim_node.missions import MISSIONS
+
+from ..evaluation import EvalRow, plot_violins, read_csv
+from .feature_distance import feature_distance, feature_scales, pooled
+from .grid import ExperimentSpec, Job, build_jobs, cells, run_dir, trivial_dir
+from .jobs import EVALUATION_CSV, FEATURES_NPZ, TRIVIAL_CSV, read_trivial_csv
+from .trivial import TRIVIAL_POLICIES, baseline_candidates
+
+BOOTSTRAP = 2000
+"""Bootstrap resamples of the confidence intervals."""
+TARGET = 0.9
+"""The issue's goal for both normalised scores."""
+
+
+@dataclass
+class Cell:
+    """The evaluated runs of one (variant, mission, source)."""
+
+    variant: str
+    mission: str
+    source: str
+    demo: list[float] = field(default_factory=list)
+    first: dict[int, list[float]] = field(default_factory=dict)
+    final: dict[int, list[float]] = field(default_factory=dict)
+    features: dict[int, dict[str, np.ndarray]] = field(default_factory=dict)
+    """seed -> {"demonstration", "first", "final"} features (T+1, E, 23)."""
+
+    @property
+    def seeds(self) -> list[int]:
+        return sorted(self.final)
+
+
+@dataclass(frozen=True)
+class Score:
+    value: float
+    low: float | None
+    high: float | None
+
+    def text(self) -> str:
+        if not np.isfinite(self.value):
+            return "-"
+        ci = f" [{self.low:.2f}, {self.high:.2f}]" if self.low is not None else ""
+        return f"{self.value:.2f}{ci}"
+
+
+def load_cell(out: str | Path, variant: str, mission: str, source: str, seeds: Sequence[int]) -> Cell:
+    """The evaluation files of the cell's runs that exist."""
+    cell = Cell(variant, mission, source)
+    seen = set()
+    for seed in seeds:
+        path = run_dir(out, variant, mission, source, seed)
+        if not (path / EVALUATION_CSV).is_file():
+            continue
+        rows = read_csv(path / EVALUATION_CSV)
+        for r in rows:
+            if r.stage == "demonstration" and (r.episode, r.ret) not in seen:
+                seen.add((r.episode, r.ret))
+                cell.demo.append(r.ret)
+        cell.first[seed] = [r.ret for r in rows if r.stage == "first"]
+        cell.final[seed] = [r.ret for r in rows if r.stage == "final"]
+        if (path / FEATURES_NPZ).is_file():
+            with np.load(path / FEATURES_NPZ) as data:
+                cell.features[seed] = {k: data[k] for k in data.files}
+    return cell
+
+
+def load_trivial(out: str | Path, mission: str) -> tuple[dict[str, list[float]], dict[str, np.ndarray]]:
+    """Returns and features of the mission's trivial policies (empty if not run yet)."""
+    path = trivial_dir(out, mission)
+    if not (path / TRIVIAL_CSV).is_file():
+        return {}, {}
+    with np.load(path / FEATURES_NPZ) as data:
+        return read_trivial_csv(path / TRIVIAL_CSV), {k: data[k] for k in data.files}
+
+
+def ratio_score(final: Sequence[float], reference: Sequence[float] | float, demo: float, *,
+                rng: np.random.Generator, n_boot: int = BOOTSTRAP) -> Score:
+    """``(mean(final) - mean(reference)) / (demo - mean(reference))`` with a bootstrap CI over runs.
+
+    ``final`` (and ``reference`` when it is per run, same length) hold one mean return
+    per run; a scalar ``reference`` is fixed (a trivial policy's mean).
+    """
+    final = np.asarray(final, dtype=np.float64)
+    per_run = not np.isscalar(reference)
+    ref = np.asarray(reference, dtype=np.float64)
+
+    def score(idx: np.ndarray) -> float:
+        r = ref[idx].mean() if per_run else float(ref)
+        denom = demo - r
+        return (final[idx].mean() - r) / denom if abs(denom) > 1e-9 else np.nan
+
+    if final.size == 0:
+        return Score(np.nan, None, None)
+    value = score(np.arange(final.size))
+    if final.size < 2 or not np.isfinite(value):
+        return Score(value, None, None)
+    boots = np.array([score(rng.integers(0, final.size, final.size)) for _ in range(n_boot)])
+    low, high = np.nanpercentile(boots, [2.5, 97.5])
+    return Score(value, float(low), float(high))
+
+
+def mean_std_n(values: Sequence[float]) -> str:
+    """``mean ± std (n)`` of the values (population std), or ``-``."""
+    v = np.asarray(values, dtype=np.float64)
+    return f"{v.mean():.2f} ± {v.std():.2f} ({v.size})" if v.size else "-"
+
+
+@dataclass
+class CellSummary:
+    cell: Cell
+    score: Score
+    trivial_score: Score
+    baseline: str
+    distance_final: float
+    distance_first: float
+    distance_trivial: dict[str, float]
+
+
+def summarise(cell: Cell, trivial_returns: dict[str, list[float]], trivial_features: dict[str, np.ndarray], *,
+              seed: int = 0) -> CellSummary:
+    """Scores and feature distances of one cell."""
+    rng = np.random.default_rng(seed)
+    seeds = cell.seeds
+    demo = float(np.mean(cell.demo)) if cell.demo else np.nan
+    final = [float(np.mean(cell.final[s])) for s in seeds]
+    first = [float(np.mean(cell.first[s])) for s in seeds]
+    score = ratio_score(final, first, demo, rng=rng)
+    candidates = [n for n in baseline_candidates(cell.mission) if n in trivial_returns]
+    baseline = max(candidates, key=lambda n: np.mean(trivial_returns[n])) if candidates else ""
+    trivial_score = (ratio_score(final, float(np.mean(trivial_returns[baseline])), demo, rng=rng) if baseline
+                     else Score(np.nan, None, None))
+    distances: dict[str, list[float]] = {"final": [], "first": []}
+    d_trivial: dict[str, float] = {}
+    with_features = [s for s in seeds if s in cell.features]
+    if with_features:
+        demo_samples = pooled(cell.features[with_features[0]]["demonstration"])
+        scales = feature_scales(demo_samples, [pooled(f) for f in trivial_features.values()])
+        for s in with_features:
+            for stage in ("final", "first"):
+                distances[stage].append(feature_distance(pooled(cell.features[s][stage]), demo_samples, scales))
+        d_trivial = {n: feature_distance(pooled(f), demo_samples, scales) for n, f in trivial_features.items()}
+    return CellSummary(cell, score, trivial_score, baseline,
+                       float(np.mean(distances["final"])) if distances["final"] else np.nan,
+                       float(np.mean(distances["first"])) if distances["first"] else np.nan, d_trivial)
+
+
+def eval_rows(cell: Cell) -> list[EvalRow]:
+    """The cell as :class:`EvalRow` s for the violin plots (demonstrations once)."""
+    run = f"{cell.variant}/{cell.mission}/{cell.source}"
+    rows = [EvalRow(run, cell.mission, "gail", cell.source, "demonstration", k, r) for k, r in enumerate(cell.demo)]
+    for stage, by_seed in (("first", cell.first), ("final", cell.final)):
+        rows += [EvalRow(f"{run}/{s}", cell.mission, "gail", cell.source, stage, k, r)
+                 for s in sorted(by_seed) for k, r in enumerate(by_seed[s])]
+    return rows
+
+
+def _engine_sessions(out: Path) -> list[dict]:
+    path = out / "engine.jsonl"
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+
+def _job_seconds(out: Path, jobs: Sequence[Job]) -> dict[str, list[float]]:
+    seconds: dict[str, list[float]] = {}
+    for job in jobs:
+        if job.marker(out).is_file():
+            seconds.setdefault(job.kind, []).append(json.loads(job.marker(out).read_text())["seconds"])
+    return seconds
+
+
+def _f(x: float) -> str:
+    return f"{x:.2f}" if np.isfinite(x) else "-"
+
+
+def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
+    """Write ``REPORT.md``, ``scores.csv`` and ``plots/`` into ``spec.out``; the report's path."""
+    out = Path(spec.out)
+    jobs = build_jobs(spec)
+    seeds = range(spec.n_runs)
+    trivial = {m: load_trivial(out, m) for m in dict.fromkeys(m for _, m, _ in cells(spec))}
+    summaries = [summarise(load_cell(out, v, m, s, seeds), *trivial[m]) for v, m, s in cells(spec)]
+    plots = out / "plots"
+    paper_rows = [r for s in summaries if s.cell.variant == "paper" for r in eval_rows(s.cell)]
+    figures = plot_violins(paper_rows, plots) if paper_rows else []
+    variant_figures = plot_variants(summaries, plots) if len(spec.variants) > 1 else []
+
+    sessions = _engine_sessions(out)
+    wall = sum(s.get("end", s["start"]) - s["start"] for s in sessions)
+    seconds = _job_seconds(out, jobs)
+    n_done = sum(len(v) for v in seconds.values())
+    lines = [f"# {title or 'Experiment ' + out.name}", "",
+             f"Generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `swarmgail experiment` "
+             f"(`gail_trainer.experiment`).", "",
+             f"- preset **{spec.preset}**: missions {', '.join(spec.missions)}; sources {', '.join(spec.sources)}; "
+             f"{spec.n_runs} runs (seeds 0..{spec.n_runs - 1}) per cell; variants {', '.join(spec.variants)}; "
+             f"{spec.eval_episodes} evaluations per policy; {spec.trivial_episodes} episodes per trivial policy.",
+             f"- jobs done: {n_done} of {len(jobs)}"
+             + ("" if n_done == len(jobs) else " — **the grid is incomplete; the tables show what ran**") + ".",
+             f"- wall time of the engine sessions: {wall / 60:.1f} min in {len(sessions)} session(s); "
+             f"job compute time: " + ", ".join(f"{k} {len(v)} x {np.mean(v) / 60:.1f} min"
+                                               for k, v in sorted(seconds.items())) + ".",
+             ]
+    loads = [s["load"] for s in sessions if "load" in s]
+    if loads:
+        lines.append(f"- machine: {sessions[-1].get('cpus', '?')} cores; 1-min load average at session start "
+                     f"{', '.join(f'{x:.1f}' for x in loads)} (shared machine).")
+    lines += ["", "## Returns", "",
+              "Violins per mission: blue = scripted demonstrations, brown = PPO demonstrations; dark = initial "
+              "policy (pi_0), light = final policy; one circle per evaluation (paper configuration).", ""]
+    lines += [f"![{p.stem}](plots/{p.name})" for p in figures if p.name == "returns.png"]
+    lines += ["", "## Scores", "",
+              "Returns mean ± std (n). Score = (final - initial) / (demonstration - initial); vs trivial = "
+              "(final - B) / (demonstration - B), B = the best trivial policy that is not the demonstrated "
+              "behaviour; [95 % bootstrap CI over runs]. Distance = mean over the 23 features of the scaled "
+              "1-D Wasserstein distance to the demonstrations' features (0 = same distributions).", "",
+              "| mission | source | variant | demonstration | initial | final | score | vs trivial (B) | "
+              "distance final | distance initial | lowest trivial distance |",
+              "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for s in summaries:
+        c = s.cell
+        first = [r for seed in c.seeds for r in c.first[seed]]
+        final = [r for seed in c.seeds for r in c.final[seed]]
+        best_trivial = min(s.distance_trivial.items(), key=lambda kv: kv[1]) if s.distance_trivial else None
+        lines.append(f"| {c.mission} | {c.source} | {c.variant} | {mean_std_n(c.demo)} | {mean_std_n(first)} | "
+                     f"{mean_std_n(final)} | {s.score.text()} | {s.trivial_score.text()} ({s.baseline or '-'}) | "
+                     f"{_f(s.distance_final)} | {_f(s.distance_first)} | "
+                     + (f"{best_trivial[1]:.2f} ({best_trivial[0]})" if best_trivial else "-") + " |")
+    lines += ["", "## Trivial policies", "",
+              "Returns mean ± std (n) of each trivial policy; feature distance to each source's demonstrations.", "",
+              "| mission | " + " | ".join(TRIVIAL_POLICIES) + " | distance to scripted | distance to ppo |",
+              "| --- |" + " ---: |" * (len(TRIVIAL_POLICIES) + 2)]
+    for mission, (returns, _) in trivial.items():
+        if not returns:
+            continue
+        dist = {}
+        for s in summaries:
+            if s.cell.mission == mission and s.cell.variant == "paper" and s.distance_trivial:
+                dist[s.cell.source] = ", ".join(f"{n} {d:.2f}" for n, d in s.distance_trivial.items())
+        lines.append(f"| {mission} | " + " | ".join(mean_std_n(returns.get(n, [])) for n in TRIVIAL_POLICIES)
+                     + f" | {dist.get('scripted', '-')} | {dist.get('ppo', '-')} |")
+    lines += ["", "## Against the goal", ""]
+    lines += goal_lines(summaries)
+    if variant_figures:
+        lines += ["", "## Beyond the paper: variants", "",
+                  "Final-policy returns per variant (one circle per evaluation), on the missions the paper could "
+                  "not imitate; the variants' trainer options are in `gail_trainer.experiment.grid.VARIANTS`.", ""]
+        lines += [f"![{p.stem}](plots/{p.name})" for p in variant_figures]
+    lines.append("")
+    path = out / "REPORT.md"
+    path.write_text("\n".join(lines))
+    write_scores_csv(summaries, out / "scores.csv")
+    return path
+
+
+def goal_lines(summaries: Sequence[CellSummary]) -> list[str]:
+    """Per variant: the cells meeting both scores >= TARGET, and the final distance below every trivial one."""
+    out = []
+    for variant in dict.fromkeys(s.cell.variant for s in summaries):
+        group = [s for s in summaries if s.cell.variant == variant and s.cell.seeds]
+        if not group:
+            continue
+        ok = [s for s in group if s.score.value >= TARGET and s.trivial_score.value >= TARGET]
+        below = [s for s in group if s.distance_trivial and s.distance_final < min(s.distance_trivial.values())]
+        out.append(f"- **{variant}**: both scores ≥ {TARGET}: {len(ok)} of {len(group)} cells"
+                   + (f" ({', '.join(f'{s.cell.mission}/{s.cell.source}' for s in ok)})" if ok else "")
+                   + f"; final feature distance below every trivial policy's: {len(below)} of {len(group)}"
+                   + (f" ({', '.join(f'{s.cell.mission}/{s.cell.source}' for s in below)})" if below else "") + ".")
+    return out
+
+
+def write_scores_csv(summaries: Sequence[CellSummary], path: Path) -> Path:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["variant", "mission", "source", "runs", "demo_mean", "first_mean", "final_mean", "score",
+                    "score_low", "score_high", "trivial_score", "trivial_low", "trivial_high", "baseline",
+                    "distance_final", "distance_first", "distance_trivial_min"])
+        for s in summaries:
+            c = s.cell
+            firsts = [r for seed in c.seeds for r in c.first[seed]]
+            finals = [r for seed in c.seeds for r in c.final[seed]]
+            w.writerow([c.variant, c.mission, c.source, len(c.seeds),
+                        *(f"{np.mean(v):.4g}" if v else "" for v in (c.demo, firsts, finals)),
+                        *(("" if x is None else f"{x:.4g}") for x in (s.score.value, s.score.low, s.score.high)),
+                        *(("" if x is None else f"{x:.4g}") for x in
+                          (s.trivial_score.value, s.trivial_score.low, s.trivial_score.high)),
+                        s.baseline, f"{s.distance_final:.4g}", f"{s.distance_first:.4g}",
+                        f"{min(s.distance_trivial.values()):.4g}" if s.distance_trivial else ""])
+    return path
+
+
+def plot_variants(summaries: Sequence[CellSummary], out_dir: Path) -> list[Path]:
+    """Per mission with variants, ``variants_<mission>.png``: final returns per (variant, source)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..evaluation import SOURCE_COLORS
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    rng = np.random.default_rng(0)
+    for mission in MISSIONS:
+        group = [s for s in summaries if s.cell.mission == mission and s.cell.seeds]
+        if len({s.cell.variant for s in group}) < 2:
+            continue
+        fig, ax = plt.subplots(figsize=(1.0 + 0.7 * len(group), 3.2), constrained_layout=True)
+        for x, s in enumerate(group):
+            values = [r for seed in s.cell.seeds for r in s.cell.final[seed]]
+            color = SOURCE_COLORS[s.cell.source][2]
+            if len(set(values)) > 1:
+                for body in ax.violinplot([values], positions=[x], widths=0.8, showextrema=False)["bodies"]:
+                    body.set_facecolor(color)
+                    body.set_edgecolor("black")
+                    body.set_alpha(0.9)
+            ax.scatter(x + rng.uniform(-0.08, 0.08, len(values)), values, s=10, facecolors="none",
+                       edgecolors="black", linewidths=0.7, zorder=3)
+            if s.cell.demo:
+                ax.hlines(np.mean(s.cell.demo), x - 0.4, x + 0.4, colors=SOURCE_COLORS[s.cell.source][0],
+                          linestyles="dashed", linewidth=1)
+        ax.set_xticks(range(len(group)), [f"{s.cell.variant}\n{s.cell.source}" for s in group], fontsize=6,
+                      rotation=45)
+        ax.set_title(f"{mission.replace('_', ' ')}: final policies (dashed: demonstration mean)", fontsize=8)
+        ax.set_ylabel("return")
+        paths.append(out_dir / f"variants_{mission}.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths

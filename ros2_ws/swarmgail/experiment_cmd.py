@@ -1,0 +1,67 @@
+"""``swarmgail experiment``: the paper's grid (PPO demonstrations, GAIL runs, evaluations) on Ray, and its report.
+
+Examples::
+
+    swarmgail experiment --missions all --sources scripted,ppo --runs 5 --out results/paper
+    swarmgail experiment --quick --out results/quick
+    swarmgail experiment --out results/paper --address ray://head:10001      # the same grid on a cluster
+    swarmgail experiment --missions controlled_speed,dispersion --variants paper,spectral_norm --out results/beyond
+
+Rerunning the same command resumes an interrupted grid: finished jobs are skipped and
+a half-finished run resumes from its checkpoint. Writes ``OUT/REPORT.md`` (see
+``gail_trainer.experiment.report``); ``--report-only`` rewrites it from what has run.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from swarm_sim_node.missions import MISSIONS
+
+
+def _names(text: str, allowed) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    return tuple(allowed) if names == ("all",) else names
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from gail_trainer.experiment.grid import SOURCES, VARIANTS
+
+    parser.add_argument("--missions", default="all", help=f"comma-separated missions or all ({', '.join(MISSIONS)})")
+    parser.add_argument("--sources", default=",".join(SOURCES), help="demonstration sources: scripted, ppo")
+    parser.add_argument("--runs", type=int, default=None, help="GAIL runs (seeds) per cell (default: 5, quick: 2)")
+    parser.add_argument("--variants", default="paper",
+                        help=f"trainer variants, comma-separated or all ({', '.join(VARIANTS)}; default paper)")
+    parser.add_argument("--out", required=True, help="experiment directory (results/NAME)")
+    parser.add_argument("--quick", action="store_true", help="small budgets (see gail_trainer.experiment.grid.PRESETS)")
+    parser.add_argument("--address", default=None,
+                        help="Ray cluster to run on (default: RAY_ADDRESS, else a local Ray on this machine's cores)")
+    parser.add_argument("--cpus", type=int, default=None, help="cores of the local Ray (default: all)")
+    parser.add_argument("--report-only", action="store_true", help="only rewrite REPORT.md from the results on disk")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gail_trainer.experiment import run_experiment
+    from gail_trainer.experiment.engine import ExperimentConflict
+    from gail_trainer.experiment.grid import VARIANTS, ExperimentSpec
+    from gail_trainer.experiment.report import write_report
+    from gail_trainer.run_files import RunConflict
+
+    try:
+        spec = ExperimentSpec(out=args.out, missions=_names(args.missions, MISSIONS),
+                              sources=_names(args.sources, ("scripted", "ppo")), runs=args.runs,
+                              preset="quick" if args.quick else "full", variants=_names(args.variants, VARIANTS))
+    except ValueError as exc:
+        print(f"swarmgail experiment: {exc}", file=sys.stderr)
+        return 2
+    if args.report_only:
+        print(f"wrote {write_report(spec)}")
+        return 0
+    try:
+        progress, report = run_experiment(spec, address=args.address, num_cpus=args.cpus,
+                                          report=lambda line: print(line, flush=True))
+    except (ExperimentConflict, RunConflict, ValueError) as exc:
+        print(f"swarmgail experiment: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {report}")
+    return 1 if progress.failed or progress.blocked else 0
