@@ -37,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", default=None,
                         help="Ray cluster to run on (default: RAY_ADDRESS, else a local Ray on this machine's cores)")
     parser.add_argument("--cpus", type=int, default=None, help="cores of the local Ray (default: all)")
+    parser.add_argument("--scale-robots", default="",
+                        help="scaling study: also evaluate the policies with these swarm sizes, e.g. 6,12,24")
     parser.add_argument("--report-only", action="store_true", help="only rewrite REPORT.md from the results on disk")
 
 
@@ -50,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         spec = ExperimentSpec(out=args.out, missions=_names(args.missions, MISSIONS),
                               sources=_names(args.sources, ("scripted", "ppo")), runs=args.runs,
-                              preset="quick" if args.quick else "full", variants=_names(args.variants, VARIANTS))
+                              preset="quick" if args.quick else "full", variants=_names(args.variants, VARIANTS),
+                              scale_robots=tuple(int(n) for n in args.scale_robots.split(",") if n.strip()))
     except ValueError as exc:
         print(f"swarmgail experiment: {exc}", file=sys.stderr)
         return 2

@@ -74,9 +74,10 @@ def read_marker(job: Job, out: str | Path) -> dict | None:
 
 def execute(job: Job, out: str, runner: Callable[[Job], dict] = run_job) -> dict:
     """Run one job (in a Ray worker) and write its done marker atomically; the marker."""
-    start = time.time()
+    start, cpu = time.time(), time.process_time()
     result = runner(job)
     marker = {"id": job.id, "kind": job.kind, "key": job.key, "seconds": time.time() - start,
+              "cpu_seconds": time.process_time() - cpu,
               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "pid": os.getpid(), "result": result}
     path = job.marker(out)
     path.parent.mkdir(parents=True, exist_ok=True)

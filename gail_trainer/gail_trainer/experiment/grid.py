@@ -6,7 +6,8 @@ demonstration source and seed, one GAIL run (source ``scripted``: the shipped ba
 ``bags/<mission>/demo`` replayed into 5 rollouts); the initial and final policy of
 every GAIL run evaluated ``eval_episodes`` times; per mission the trivial policies
 (:mod:`.trivial`). A *variant* is a named set of trainer options (:data:`VARIANTS`);
-``paper`` is the paper's configuration, the others run on :data:`VARIANT_TARGETS`.
+``paper`` is the paper's configuration; the beyond-paper variants run on :data:`VARIANT_TARGETS`, the
+feature-group ablations ``no_<group>`` on :data:`ABLATION_TARGETS`.
 
 Layout of an experiment directory ``OUT``::
 
@@ -32,17 +33,32 @@ from ..config import TrainConfig
 
 SOURCES = ("scripted", "ppo")
 """Demonstration sources of the grid: the shipped (scripted) bags and PPO rollouts."""
-VARIANTS: dict[str, dict] = {
-    "paper": {},
-    "spectral_norm": {"disc_spectral_norm": True},
-    "input_noise": {"disc_input_noise": 0.5},
-    "bc_warm_start": {"bc_epochs": 20},
-    "long": {"budget_factor": 3},
-}
-"""Trainer options of each variant (``budget_factor`` multiplies the preset's timesteps)."""
 VARIANT_TARGETS = {"controlled_speed": SOURCES, "dispersion": SOURCES, "foraging": SOURCES,
                    "aggregation": ("scripted",)}
-"""(mission, sources) the non-paper variants run on: what the paper could not imitate."""
+"""(mission, sources) the beyond-paper variants run on: what the paper could not imitate."""
+ABLATION_TARGETS = {"aggregation": ("scripted",), "dispersion": ("scripted",)}
+"""(mission, sources) of the feature-group ablation."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """Trainer options and the grid cells they run on (None: every cell)."""
+
+    options: dict
+    targets: dict[str, tuple[str, ...]] | None
+
+
+VARIANTS: dict[str, Variant] = {
+    "paper": Variant({}, None),
+    "spectral_norm": Variant({"disc_spectral_norm": True}, VARIANT_TARGETS),
+    "input_noise": Variant({"disc_input_noise": 0.5}, VARIANT_TARGETS),
+    "bc_warm_start": Variant({"bc_epochs": 20}, VARIANT_TARGETS),
+    "long": Variant({"budget_factor": 3}, VARIANT_TARGETS),
+    **{f"no_{group}": Variant({"disc_drop": (group,)}, ABLATION_TARGETS)
+       for group in ("speed", "grouping", "coverage", "visits", "travel")},
+}
+"""The named trainer variants (``budget_factor`` multiplies the preset's timesteps; ``no_<group>``: the
+discriminator does not see that feature group)."""
 
 
 @dataclass(frozen=True)
@@ -103,6 +119,8 @@ class ExperimentSpec:
     trivial_episodes: int = 10
     overrides: dict = field(default_factory=dict)
     """TrainConfig overrides of every run (GAIL and PPO), applied after the preset (tests: tiny budgets)."""
+    scale_robots: tuple[int, ...] = ()
+    """Scaling study (:mod:`.scaling`): swarm sizes the paper variant's policies are also evaluated with."""
 
     def __post_init__(self) -> None:
         problems = []
@@ -114,6 +132,8 @@ class ExperimentSpec:
             problems.append(f"variants: unknown {bad}; expected some of {', '.join(VARIANTS)}")
         if self.preset not in PRESETS:
             problems.append(f"preset: unknown {self.preset!r}; expected one of {', '.join(PRESETS)}")
+        if any(n < 2 for n in self.scale_robots):
+            problems.append(f"scale_robots: swarm sizes must be >= 2, got {list(self.scale_robots)}")
         if self.runs is not None and self.runs < 1:
             problems.append(f"runs: must be >= 1, got {self.runs}")
         if not (self.missions and self.sources and self.variants):
@@ -142,13 +162,23 @@ def trivial_dir(out: str | Path, mission: str) -> Path:
     return Path(out) / "trivial" / mission
 
 
+def scaling_dir(out: str | Path, mission: str) -> Path:
+    return Path(out) / "scaling" / mission
+
+
+def scale_sizes(spec: ExperimentSpec) -> list[int]:
+    """Swarm sizes of the scaling study: the trained size (3) and ``spec.scale_robots``, ascending."""
+    return sorted({3, *spec.scale_robots})
+
+
 def cells(spec: ExperimentSpec) -> list[tuple[str, str, str]]:
     """(variant, mission, source) of every GAIL cell, in report order."""
     out = []
     for variant in spec.variants:
         for mission in spec.missions:
             for source in spec.sources:
-                if variant == "paper" or source in VARIANT_TARGETS.get(mission, ()):
+                targets = VARIANTS[variant].targets
+                if targets is None or source in targets.get(mission, ()):
                     out.append((variant, mission, source))
     return out
 
@@ -187,8 +217,20 @@ def build_jobs(spec: ExperimentSpec) -> list[Job]:
             name = f"{variant}/{mission}/{source}/{seed}"
             path = run_dir(out, variant, mission, source, seed)
             cfg = _config(spec, "gail", mission=mission, out=str(path), demos=demos, demo_source=source, seed=seed,
-                          **VARIANTS[variant])
+                          **VARIANTS[variant].options)
             jobs.append(Job(f"gail/{name}", "gail", {"config": cfg}, deps))
             jobs.append(Job(f"eval/{name}", "eval", {"run": str(path), "variant": variant, "seed": seed},
                             (f"gail/{name}",)))
+            if spec.scale_robots and variant == "paper":
+                jobs.append(Job(f"scale/{name}", "scale", {"run": str(path), "mission": mission,
+                                                           "robots": scale_sizes(spec),
+                                                           "episodes": spec.eval_episodes}, (f"gail/{name}",)))
+    if spec.scale_robots:
+        for mission in dict.fromkeys(m for v, m, _ in grid if v == "paper"):
+            with_ppo = mission in ppo_missions
+            jobs.append(Job(f"scale/{mission}/reference", "scale_reference",
+                            {"out": str(scaling_dir(out, mission)), "mission": mission,
+                             "robots": scale_sizes(spec), "episodes": spec.eval_episodes,
+                             "ppo_policy": str(ppo_dir(out, mission) / "policy.npz") if with_ppo else None},
+                            (f"ppo/{mission}",) if with_ppo else ()))
     return jobs

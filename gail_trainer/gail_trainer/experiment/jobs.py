@@ -37,6 +37,14 @@ def run_job(job: Job) -> dict:
         return evaluate_job(job.params["run"])
     if job.kind == "trivial":
         return trivial_job(job.params["mission"], job.params["out"], episodes=job.params["episodes"])
+    if job.kind == "scale":
+        from .scaling import scale_run_job
+
+        return scale_run_job(**job.params)
+    if job.kind == "scale_reference":
+        from .scaling import scale_reference_job
+
+        return scale_reference_job(**job.params)
     raise ValueError(f"job {job.id}: unknown kind {job.kind!r}")
 
 

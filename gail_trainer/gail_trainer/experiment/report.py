@@ -266,6 +266,9 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
                      + f" | {dist.get('scripted', '-')} | {dist.get('ppo', '-')} |")
     lines += ["", "## Against the goal", ""]
     lines += goal_lines(summaries)
+    if spec.scale_robots:
+        lines += ["", "## Scaling: trained with 3 robots, evaluated with more", ""]
+        lines += scaling_lines(spec)
     if variant_figures:
         lines += ["", "## Beyond the paper: variants", "",
                   "Final-policy returns per variant (one circle per evaluation), on the missions the paper could "
@@ -276,6 +279,36 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
     path.write_text("\n".join(lines))
     write_scores_csv(summaries, out / "scores.csv")
     return path
+
+
+def scaling_lines(spec: ExperimentSpec) -> list[str]:
+    """Table of the scaling study: per mission, source and swarm size, reference / initial / final and the score."""
+    from .grid import scale_sizes, scaling_dir
+    from .scaling import SCALING_CSV, read_rows
+
+    rng = np.random.default_rng(0)
+    lines = ["Arena lengths x sqrt(N / 3) (same density); reference = the scripted demonstration (script scaled) or "
+             "the PPO policy with N robots; returns mean ± std (n); score = (final - initial) / (reference - initial) "
+             "[95 % bootstrap CI over runs].", "",
+             "| mission | source | robots | reference | initial | final | score |",
+             "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
+    for mission in spec.missions:
+        ref_path = scaling_dir(spec.out, mission) / SCALING_CSV
+        refs = read_rows(ref_path) if ref_path.is_file() else []
+        for source in spec.sources:
+            runs = [run_dir(spec.out, "paper", mission, source, s) / SCALING_CSV for s in range(spec.n_runs)]
+            rows = [read_rows(p) for p in runs if p.is_file()]
+            if not rows:
+                continue
+            for n in scale_sizes(spec):
+                ref = [r for st, m, _, r in refs if st == source and m == n]
+                first = [[r for st, m, _, r in run if st == "first" and m == n] for run in rows]
+                final = [[r for st, m, _, r in run if st == "final" and m == n] for run in rows]
+                score = ratio_score([np.mean(f) for f in final], [np.mean(f) for f in first],
+                                    float(np.mean(ref)) if ref else np.nan, rng=rng)
+                lines.append(f"| {mission} | {source} | {n} | {mean_std_n(ref)} | {mean_std_n(sum(first, []))} | "
+                             f"{mean_std_n(sum(final, []))} | {score.text()} |")
+    return lines
 
 
 def goal_lines(summaries: Sequence[CellSummary]) -> list[str]:
