@@ -161,3 +161,17 @@ def test_scaled_arena_and_script_keep_the_density(tmp_path):
     scale_reference_job(str(tmp_path), "aggregation", [3, 6], 2, None)
     rows = read_rows(tmp_path / "scaling.csv")
     assert sorted({(st, n) for st, n, _, _ in rows}) == [("scripted", 3), ("scripted", 6)] and len(rows) == 4
+
+
+def test_eta_from_finished_jobs_and_seconds_per_round():
+    from gail_trainer.experiment.engine import Progress, estimate, job_rounds
+
+    jobs = build_jobs(ExperimentSpec(out="x", missions=("dispersion",), preset="quick", runs=1))
+    ppo, trivial, gail, evaluation = (next(j for j in jobs if j.kind == k) for k in ("ppo", "trivial", "gail", "eval"))
+    progress = Progress(total=len(jobs))
+    assert estimate(progress, [gail], [], 2) is None and "ETA ?" in progress.line()
+    progress.finished(ppo, 300.0)  # 30 rounds
+    progress.finished(trivial, 20.0)
+    assert job_rounds(ppo) == 30 and job_rounds(gail) == 16 and job_rounds(trivial) is None
+    assert estimate(progress, [gail, trivial], [], 2) == pytest.approx((16 * 10.0 + 20.0) / 2)
+    assert estimate(progress, [evaluation], [], 1) == pytest.approx(300.0)  # unknown kind: the slowest mean

@@ -43,6 +43,18 @@ class Progress:
     """Not run because a dependency failed."""
     eta_seconds: float | None = None
     seconds_by_kind: dict[str, list[float]] = field(default_factory=dict)
+    seconds_per_round: float | None = None
+    """Mean wall seconds per training round of the finished training jobs."""
+
+    def finished(self, job: Job, seconds: float) -> None:
+        """Count a finished job's duration in the estimates."""
+        self.seconds_by_kind.setdefault(job.kind, []).append(seconds)
+        rounds = job_rounds(job)
+        if rounds:
+            self._round_times.append(seconds / rounds)
+            self.seconds_per_round = sum(self._round_times) / len(self._round_times)
+
+    _round_times: list[float] = field(default_factory=list, repr=False)
 
     @property
     def left(self) -> int:
@@ -87,16 +99,34 @@ def execute(job: Job, out: str, runner: Callable[[Job], dict] = run_job) -> dict
     return marker
 
 
+def job_rounds(job: Job) -> int | None:
+    """Training rounds of a ppo or gail job (None for the others)."""
+    if "config" not in job.params:
+        return None
+    from ..config import TrainConfig
+
+    return TrainConfig(**job.params["config"]).rounds
+
+
 def estimate(progress: Progress, remaining: Sequence[Job], running_since: Sequence[tuple[Job, float]],
              slots: int) -> float | None:
-    """Seconds left: mean duration of each kind's finished jobs x the jobs left, spread over ``slots``."""
+    """Seconds left, spread over ``slots``: per job the mean duration of its kind's finished jobs, or for a
+    training kind with none finished yet, the other training jobs' seconds per round x its rounds."""
     means = {k: sum(v) / len(v) for k, v in progress.seconds_by_kind.items() if v}
     if not means:
         return None
     fallback = max(means.values())
+    per_round = progress.seconds_per_round
+
+    def expected(job: Job) -> float:
+        if job.kind in means:
+            return means[job.kind]
+        rounds = job_rounds(job)
+        return per_round * rounds if rounds and per_round else fallback
+
     now = time.time()
-    work = sum(means.get(j.kind, fallback) for j in remaining)
-    work += sum(max(0.0, means.get(j.kind, fallback) - (now - t0)) for j, t0 in running_since)
+    work = sum(expected(j) for j in remaining)
+    work += sum(max(0.0, expected(j) - (now - t0)) for j, t0 in running_since)
     return work / max(1, slots)
 
 
@@ -141,7 +171,7 @@ def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None
         marker = read_marker(job, out)
         if marker is not None:
             done.add(job.id)
-            progress.seconds_by_kind.setdefault(job.kind, []).append(float(marker["seconds"]))
+            progress.finished(job, float(marker["seconds"]))
     progress.done = progress.skipped = len(done)
     owned = connect(address, num_cpus)
     session = {"start": time.time(), "skipped": len(done), "total": len(jobs), "load": os.getloadavg()[0],
@@ -184,7 +214,7 @@ def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None
                 else:
                     done.add(job.id)
                     progress.done += 1
-                    progress.seconds_by_kind.setdefault(job.kind, []).append(float(marker["seconds"]))
+                    progress.finished(job, float(marker["seconds"]))
                 last = 0.0
         progress.running = 0
         progress.eta_seconds = 0.0
