@@ -194,7 +194,8 @@ def _config(spec: ExperimentSpec, algo: str, **values) -> dict:
 
 
 def build_jobs(spec: ExperimentSpec) -> list[Job]:
-    """Every job of the grid, dependencies before dependants."""
+    """Every job of the grid, dependencies before dependants; seed 0 of every cell before seed 1 (a grid cut
+    short has runs in every cell)."""
     from swarm_sim_node.workspace import BAG_DIR
 
     out = Path(spec.out)
@@ -207,24 +208,23 @@ def build_jobs(spec: ExperimentSpec) -> list[Job]:
     for mission in dict.fromkeys(m for _, m, _ in grid):
         jobs.append(Job(f"trivial/{mission}", "trivial",
                         {"mission": mission, "out": str(trivial_dir(out, mission)), "episodes": spec.trivial_episodes}))
-    for variant, mission, source in grid:
+    for seed, (variant, mission, source) in ((k, c) for k in range(spec.n_runs) for c in grid):
         if source == "ppo":
             demos = tuple(str(ppo_dir(out, mission) / "demos" / f"rollout_{k}") for k in range(spec.eval_episodes))
             deps: tuple[str, ...] = (f"ppo/{mission}",)
         else:
             demos, deps = (str(BAG_DIR / mission / "demo"),), ()
-        for seed in range(spec.n_runs):
-            name = f"{variant}/{mission}/{source}/{seed}"
-            path = run_dir(out, variant, mission, source, seed)
-            cfg = _config(spec, "gail", mission=mission, out=str(path), demos=demos, demo_source=source, seed=seed,
-                          **VARIANTS[variant].options)
-            jobs.append(Job(f"gail/{name}", "gail", {"config": cfg}, deps))
-            jobs.append(Job(f"eval/{name}", "eval", {"run": str(path), "variant": variant, "seed": seed},
-                            (f"gail/{name}",)))
-            if spec.scale_robots and variant == "paper":
-                jobs.append(Job(f"scale/{name}", "scale", {"run": str(path), "mission": mission,
-                                                           "robots": scale_sizes(spec),
-                                                           "episodes": spec.eval_episodes}, (f"gail/{name}",)))
+        name = f"{variant}/{mission}/{source}/{seed}"
+        path = run_dir(out, variant, mission, source, seed)
+        cfg = _config(spec, "gail", mission=mission, out=str(path), demos=demos, demo_source=source, seed=seed,
+                      **VARIANTS[variant].options)
+        jobs.append(Job(f"gail/{name}", "gail", {"config": cfg}, deps))
+        jobs.append(Job(f"eval/{name}", "eval", {"run": str(path), "variant": variant, "seed": seed},
+                        (f"gail/{name}",)))
+        if spec.scale_robots and variant == "paper":
+            jobs.append(Job(f"scale/{name}", "scale", {"run": str(path), "mission": mission,
+                                                       "robots": scale_sizes(spec),
+                                                       "episodes": spec.eval_episodes}, (f"gail/{name}",)))
     if spec.scale_robots:
         for mission in dict.fromkeys(m for v, m, _ in grid if v == "paper"):
             with_ppo = mission in ppo_missions
