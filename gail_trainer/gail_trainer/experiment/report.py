@@ -142,6 +142,12 @@ class CellSummary:
     distance_first: float
     distance_trivial: dict[str, float]
 
+    @property
+    def baseline_distances(self) -> dict[str, float]:
+        """Feature distances of the trivial policies that are not the demonstrated behaviour."""
+        keep = baseline_candidates(self.cell.mission)
+        return {n: d for n, d in self.distance_trivial.items() if n in keep}
+
 
 def summarise(cell: Cell, trivial_returns: dict[str, list[float]], trivial_features: dict[str, np.ndarray], *,
               seed: int = 0) -> CellSummary:
@@ -238,7 +244,9 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
               "Returns mean ± std (n). Score = (final - initial) / (demonstration - initial); vs trivial = "
               "(final - B) / (demonstration - B), B = the best trivial policy that is not the demonstrated "
               "behaviour; [95 % bootstrap CI over runs]. Distance = mean over the 23 features of the scaled "
-              "1-D Wasserstein distance to the demonstrations' features (0 = same distributions).", "",
+              "1-D Wasserstein distance to the demonstrations' features (0 = same distributions; the demonstrated "
+              "behaviour itself on other spawn seeds is not 0, see standing still's stand_still); lowest trivial "
+              "distance: over the trivial policies that are not the demonstrated behaviour.", "",
               "| mission | source | variant | demonstration | initial | final | score | vs trivial (B) | "
               "distance final | distance initial | lowest trivial distance |",
               "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
@@ -246,7 +254,7 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
         c = s.cell
         first = [r for seed in c.seeds for r in c.first[seed]]
         final = [r for seed in c.seeds for r in c.final[seed]]
-        best_trivial = min(s.distance_trivial.items(), key=lambda kv: kv[1]) if s.distance_trivial else None
+        best_trivial = min(s.baseline_distances.items(), key=lambda kv: kv[1]) if s.baseline_distances else None
         lines.append(f"| {c.mission} | {c.source} | {c.variant} | {mean_std_n(c.demo)} | {mean_std_n(first)} | "
                      f"{mean_std_n(final)} | {s.score.text()} | {s.trivial_score.text()} ({s.baseline or '-'}) | "
                      f"{_f(s.distance_final)} | {_f(s.distance_first)} | "
@@ -319,7 +327,7 @@ def goal_lines(summaries: Sequence[CellSummary]) -> list[str]:
         if not group:
             continue
         ok = [s for s in group if s.score.value >= TARGET and s.trivial_score.value >= TARGET]
-        below = [s for s in group if s.distance_trivial and s.distance_final < min(s.distance_trivial.values())]
+        below = [s for s in group if s.baseline_distances and s.distance_final < min(s.baseline_distances.values())]
         out.append(f"- **{variant}**: both scores ≥ {TARGET}: {len(ok)} of {len(group)} cells"
                    + (f" ({', '.join(f'{s.cell.mission}/{s.cell.source}' for s in ok)})" if ok else "")
                    + f"; final feature distance below every trivial policy's: {len(below)} of {len(group)}"
@@ -343,7 +351,7 @@ def write_scores_csv(summaries: Sequence[CellSummary], path: Path) -> Path:
                         *(("" if x is None else f"{x:.4g}") for x in
                           (s.trivial_score.value, s.trivial_score.low, s.trivial_score.high)),
                         s.baseline, f"{s.distance_final:.4g}", f"{s.distance_first:.4g}",
-                        f"{min(s.distance_trivial.values()):.4g}" if s.distance_trivial else ""])
+                        f"{min(s.baseline_distances.values()):.4g}" if s.baseline_distances else ""])
     return path
 
 
