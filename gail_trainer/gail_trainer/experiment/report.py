@@ -192,11 +192,14 @@ def _engine_sessions(out: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
 
 
-def _job_seconds(out: Path, jobs: Sequence[Job]) -> dict[str, list[float]]:
+def _job_seconds(out: Path, jobs: Sequence[Job], key: str = "seconds") -> dict[str, list[float]]:
+    """Per job kind, the ``key`` (wall ``seconds`` or ``cpu_seconds``) of the finished jobs that recorded it."""
     seconds: dict[str, list[float]] = {}
     for job in jobs:
         if job.marker(out).is_file():
-            seconds.setdefault(job.kind, []).append(json.loads(job.marker(out).read_text())["seconds"])
+            value = json.loads(job.marker(out).read_text()).get(key)
+            if value is not None:
+                seconds.setdefault(job.kind, []).append(float(value))
     return seconds
 
 
@@ -232,6 +235,11 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
              f"job compute time: " + ", ".join(f"{k} {len(v)} x {np.mean(v) / 60:.1f} min"
                                                for k, v in sorted(seconds.items())) + ".",
              ]
+    cpu = _job_seconds(out, jobs, "cpu_seconds")
+    if cpu:
+        total = sum(sum(v) for v in cpu.values())
+        lines.append(f"- job CPU time (jobs that recorded it): " + ", ".join(
+            f"{k} {len(v)} x {np.mean(v):.0f} s" for k, v in sorted(cpu.items())) + f"; {total / 60:.1f} CPU-min in all.")
     loads = [s["load"] for s in sessions if "load" in s]
     if loads:
         lines.append(f"- machine: {sessions[-1].get('cpus', '?')} cores; 1-min load average at session start "
