@@ -175,3 +175,14 @@ def test_eta_from_finished_jobs_and_seconds_per_round():
     assert job_rounds(ppo) == 30 and job_rounds(gail) == 16 and job_rounds(trivial) is None
     assert estimate(progress, [gail, trivial], [], 2) == pytest.approx((16 * 10.0 + 20.0) / 2)
     assert estimate(progress, [evaluation], [], 1) == pytest.approx(300.0)  # unknown kind: the slowest mean
+
+
+def test_experiment_command_names_bad_input(tmp_path, capsys):
+    from swarmgail.cli import main as swarmgail
+
+    assert swarmgail(["experiment", "--missions", "swimming", "--out", str(tmp_path)]) == 2
+    assert "missions: unknown ['swimming']" in capsys.readouterr().err
+    assert swarmgail(["experiment", "--variants", "all", "--scale-robots", "1", "--out", str(tmp_path)]) == 2
+    assert "scale_robots" in capsys.readouterr().err
+    assert swarmgail(["experiment", "--out", str(tmp_path), "--report-only"]) == 1
+    assert "holds no experiment" in capsys.readouterr().err

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from swarm_sim_node.missions import MISSIONS
 
@@ -58,6 +59,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"swarmgail experiment: {exc}", file=sys.stderr)
         return 2
     if args.report_only:
+        if not (Path(args.out) / "experiment.json").is_file():
+            print(f"swarmgail experiment: {args.out} holds no experiment (no experiment.json)", file=sys.stderr)
+            return 1
         print(f"wrote {write_report(spec)}")
         return 0
     try:

@@ -187,6 +187,20 @@ def eval_rows(cell: Cell) -> list[EvalRow]:
     return rows
 
 
+def spec_command(spec: ExperimentSpec) -> str:
+    """The ``swarmgail experiment`` command line of ``spec``."""
+    parts = ["swarmgail experiment", f"--missions {','.join(spec.missions)}", f"--sources {','.join(spec.sources)}"]
+    if spec.runs is not None:
+        parts.append(f"--runs {spec.runs}")
+    if spec.variants != ("paper",):
+        parts.append(f"--variants {','.join(spec.variants)}")
+    if spec.scale_robots:
+        parts.append(f"--scale-robots {','.join(map(str, spec.scale_robots))}")
+    if spec.preset == "quick":
+        parts.append("--quick")
+    return " ".join([*parts, f"--out {spec.out}"])
+
+
 def _engine_sessions(out: Path) -> list[dict]:
     path = out / "engine.jsonl"
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
@@ -225,7 +239,7 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
     n_done = sum(len(v) for v in seconds.values())
     lines = [f"# {title or 'Experiment ' + out.name}", "",
              f"Generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `swarmgail experiment` "
-             f"(`gail_trainer.experiment`).", "",
+             f"(`gail_trainer.experiment`): `{spec_command(spec)}`.", "",
              f"- preset **{spec.preset}**: missions {', '.join(spec.missions)}; sources {', '.join(spec.sources)}; "
              f"{spec.n_runs} runs (seeds 0..{spec.n_runs - 1}) per cell; variants {', '.join(spec.variants)}; "
              f"{spec.eval_episodes} evaluations per policy; {spec.trivial_episodes} episodes per trivial policy.",
