@@ -245,9 +245,13 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
              f"{spec.eval_episodes} evaluations per policy; {spec.trivial_episodes} episodes per trivial policy.",
              f"- jobs done: {n_done} of {len(jobs)}"
              + ("" if n_done == len(jobs) else " — **the grid is incomplete; the tables show what ran**") + ".",
-             f"- wall time of the engine sessions: {wall / 60:.1f} min in {len(sessions)} session(s); "
-             f"job compute time: " + ", ".join(f"{k} {len(v)} x {np.mean(v) / 60:.1f} min"
-                                               for k, v in sorted(seconds.items())) + ".",
+             f"- wall time of the engine sessions: {wall / 60:.1f} min in {len(sessions)} session(s)"
+             + (" (" + "; ".join(f"{time.strftime('%H:%M', time.gmtime(x['start']))} UTC: "
+                                 f"{(x.get('end', x['start']) - x['start']) / 60:.1f} min, "
+                                 f"{x.get('done', 0) - x.get('skipped', 0)} jobs run, {x.get('skipped', 0)} done before"
+                                 for x in sessions) + ")" if sessions else "")
+             + "; mean wall time per job: " + ", ".join(f"{k} {len(v)} x {np.mean(v) / 60:.1f} min"
+                                                        for k, v in sorted(seconds.items())) + ".",
              ]
     cpu = _job_seconds(out, jobs, "cpu_seconds")
     if cpu:
