@@ -305,8 +305,8 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
         lines += scaling_lines(spec)
     if variant_figures:
         lines += ["", "## Beyond the paper: variants", "",
-                  "Final-policy returns per variant (one circle per evaluation), on the missions the paper could "
-                  "not imitate; the variants' trainer options are in `gail_trainer.experiment.grid.VARIANTS`.", ""]
+                  "Final-policy returns per variant (one circle per evaluation; dashed: the demonstrations' mean), on "
+                  "the missions the paper could not imitate; the variants' trainer options are in `gail_trainer.experiment.grid.VARIANTS`.", ""]
         lines += [f"![{p.stem}](plots/{p.name})" for p in variant_figures]
     lines.append("")
     path = out / "REPORT.md"
@@ -397,7 +397,7 @@ def plot_variants(summaries: Sequence[CellSummary], out_dir: Path) -> list[Path]
         group = [s for s in summaries if s.cell.mission == mission and s.cell.seeds]
         if len({s.cell.variant for s in group}) < 2:
             continue
-        fig, ax = plt.subplots(figsize=(1.0 + 0.7 * len(group), 3.2), constrained_layout=True)
+        fig, ax = plt.subplots(figsize=(max(4.0, 1.0 + 0.7 * len(group)), 3.4), constrained_layout=True)
         for x, s in enumerate(group):
             values = [r for seed in s.cell.seeds for r in s.cell.final[seed]]
             color = SOURCE_COLORS[s.cell.source][2]
@@ -413,7 +413,7 @@ def plot_variants(summaries: Sequence[CellSummary], out_dir: Path) -> list[Path]
                           linestyles="dashed", linewidth=1)
         ax.set_xticks(range(len(group)), [f"{s.cell.variant}\n{s.cell.source}" for s in group], fontsize=6,
                       rotation=45)
-        ax.set_title(f"{mission.replace('_', ' ')}: final policies (dashed: demonstration mean)", fontsize=8)
+        ax.set_title(f"{mission.replace('_', ' ')}: final policies", fontsize=9)
         ax.set_ylabel("return")
         paths.append(out_dir / f"variants_{mission}.png")
         fig.savefig(paths[-1], dpi=110)
