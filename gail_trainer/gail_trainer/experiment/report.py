@@ -253,6 +253,12 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
              + "; mean wall time per job: " + ", ".join(f"{k} {len(v)} x {np.mean(v) / 60:.1f} min"
                                                         for k, v in sorted(seconds.items())) + ".",
              ]
+    gail_cfg = next((j.params["config"] for j in jobs if j.kind == "gail"), None)
+    if gail_cfg:
+        lines.append(f"- GAIL budget: {gail_cfg['timesteps']:,} agent steps ({gail_cfg['envs']} envs, "
+                     f"{gail_cfg['snapshots']} snapshots) per run"
+                     + (" — the quick preset is a check of the pipeline, not the paper's budget of 1,000,000"
+                        if spec.preset == "quick" else "") + ".")
     cpu = _job_seconds(out, jobs, "cpu_seconds")
     if cpu:
         total = sum(sum(v) for v in cpu.values())
