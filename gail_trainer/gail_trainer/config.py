@@ -22,6 +22,7 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+from feature_aggregator.features import FEATURE_GROUPS
 from swarm_sim_node.missions import MISSIONS
 
 ALGOS = ("gail", "ppo")
@@ -99,6 +100,14 @@ class TrainConfig:
     """Discriminator updates per round."""
     demo_batch_size: int = 256
     """Expert (and as many generator) samples per discriminator update."""
+    disc_spectral_norm: bool = False
+    """Beyond the paper: spectral normalisation of the discriminator's linear layers (Miyato et al. 2018)."""
+    disc_input_noise: float = 0.0
+    """Beyond the paper: std of Gaussian noise added to the discriminator's normalised inputs while it trains."""
+    disc_drop: tuple[str, ...] = ()
+    """Feature groups the discriminator does not see, comma-separated: speed, grouping, coverage, visits, travel."""
+    bc_epochs: int = 0
+    """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
     torch_threads: int = 1
     """Torch intra-op threads (the simulator and the networks are small)."""
     protection: bool = False
@@ -109,6 +118,7 @@ class TrainConfig:
         self.sim_nodes = _as_tuple(self.sim_nodes, str)
         self.policy_hidden = _as_tuple(self.policy_hidden, int)
         self.disc_hidden = _as_tuple(self.disc_hidden, int)
+        self.disc_drop = _as_tuple(self.disc_drop, str)
         problems = self.problems()
         if problems:
             raise ValueError("; ".join(problems))
@@ -130,6 +140,14 @@ class TrainConfig:
                      "n_epochs", "minibatches", "disc_updates", "demo_batch_size", "torch_threads"):
             if getattr(self, name) < 1:
                 out.append(f"{name}: must be >= 1, got {getattr(self, name)}")
+        if bad := [g for g in self.disc_drop if g not in FEATURE_GROUPS]:
+            out.append(f"disc_drop: unknown feature groups {bad}; expected some of {', '.join(FEATURE_GROUPS)}")
+        elif len(set(self.disc_drop)) == len(FEATURE_GROUPS):
+            out.append("disc_drop: the discriminator needs at least one feature group")
+        if self.bc_epochs < 0:
+            out.append(f"bc_epochs: must be >= 0, got {self.bc_epochs}")
+        if not (math.isfinite(self.disc_input_noise) and self.disc_input_noise >= 0):
+            out.append(f"disc_input_noise: must be a number >= 0, got {self.disc_input_noise}")
         for name in ("episode_seconds", "control_period", "physics_dt", "learning_rate", "disc_lr", "ros_timeout"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):

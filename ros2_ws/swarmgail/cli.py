@@ -20,6 +20,7 @@ SUBCOMMANDS = {
     "evaluate": ("swarmgail.evaluate_cmd", "evaluate trained runs and plot their returns"),
     "controller": ("swarmgail.controller_cmd", "run a policy's controller nodes (one per robot) on the running sim"),
     "real": ("swarmgail.real_cmd", "a real-robot session: aggregator on mocap poses, topic checks, optional recording"),
+    "experiment": ("swarmgail.experiment_cmd", "run the paper's experiment grid on Ray and write its report"),
 }
 
 
