@@ -2,22 +2,25 @@
 
 A publisher process (tests/bag_publisher.py) sends numbered rounds on the interface
 topics of 2 robots; ``swarmgail record`` runs as its own process and is then killed
-with SIGKILL (everything older than 1 s must be in the bag, and ``swarmgail bag
-recover`` must make it complete), or stopped with SIGINT / SIGTERM (the bag must be
-closed with metadata and hold every message published). The bags are also read with
-``rosbags`` and with ``mcap``/``mcap_ros2``, independently of the project's reader.
+with SIGKILL (every message the bag held on disk before the kill must survive, what is
+lost is only the newest rounds, by their numbers and stamps, and ``swarmgail bag
+recover`` must make it complete), or stopped with SIGINT / SIGTERM once the bag holds
+every message published (the bag must be closed with metadata and hold them all).
+Waits are for conditions on the bag's contents, never for an amount of wall time.
+The bags are also read with ``rosbags`` and with ``mcap``/``mcap_ros2``, independently of the project's reader.
 """
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 from bag_testing import ShmGuard, publisher, read_log, stop, swarmgail, wait_for
 
+from swarm_bags.errors import BagError
 from swarm_bags.reader import read_bag
 
 pytestmark = pytest.mark.ros
@@ -53,24 +56,31 @@ def guard():
     g.cleanup()
 
 
-def test_sigkill_loses_at_most_the_last_second_and_recover_completes_the_bag(tmp_path, guard):
+def on_disk(bag_dir) -> dict[str, list[int]]:
+    """The rounds per numbered topic that the (possibly still open) bag holds on disk now."""
+    try:
+        return rounds_in(read_bag(bag_dir))
+    except BagError:  # not created yet, or still empty
+        return {t: [] for t in NUMBERED}
+
+
+def test_sigkill_keeps_what_was_on_disk_loses_only_the_newest_rounds_and_recover_completes_the_bag(
+        tmp_path, guard):
     log, bag_dir = tmp_path / "published.jsonl", tmp_path / "killed"
     pub = publisher(log=log, log_dir=tmp_path, rate=20.0, session=SESSION)
     rec = swarmgail(["record", "--out", str(bag_dir)], log_dir=tmp_path, name="recorder")
     try:
-        wait_for(lambda: bag_dir.exists() and len(read_log(log)[0]) >= 80, timeout=90, what="4 s of recording")
+        wait_for(lambda: bag_dir.exists() and min(map(len, on_disk(bag_dir).values())) >= 40, timeout=90,
+                 step=0.2, what="40 rounds of every topic flushed to the bag")
+        before = on_disk(bag_dir)
         guard.note(rec.pid)
-        killed_at = time.time_ns()
         rec.send_signal(signal.SIGKILL)
         assert rec.wait(10) == -signal.SIGKILL
-        time.sleep(0.3)
     finally:
         if rec.poll() is None:
             rec.kill()
         stop(pub, signal.SIGINT)
-    rounds, _ = read_log(log)
-    older = [r["round"] for r in rounds if r["wall"] < killed_at - 1_000_000_000]
-    assert len(older) >= 60
+    published = {r["round"] for r in read_log(log)[0]}
 
     bag = read_bag(bag_dir)
     assert bag.metadata is None and not bag.scan.closed
@@ -78,11 +88,15 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_completes_the_bag(tmp
     assert bag.messages[0].topic == "/swarm/session" and bag.session.seed == 11
     got = rounds_in(bag)
     for topic, values in got.items():
-        assert set(older) <= set(values), f"{topic} lost messages older than 1 s"
-        assert len(values) == len(set(values)), f"{topic} has duplicates"
+        assert set(before[topic]) <= set(values), f"{topic} lost messages that were on disk before the kill"
+        assert values == list(range(len(values))), f"{topic}: not every round up to the newest kept, once each"
+        assert set(values) <= published
+    # by the stamps: the odometry kept is that of rounds 0..K (stamped r * 0.1 s), what is lost is newer
+    stamps = [m.decode().header.stamp for m in bag.on("/robot_0/odom")]
+    assert [round(st.sec * 10 + st.nanosec * 1e-8) for st in stamps] == got["/robot_0/odom"]
     counts = bag.counts()
     for topic in COUNTED:
-        assert counts[topic] >= len(older)
+        assert counts[topic] >= min(map(len, before.values()))
 
     # mcap's streaming reader reads every closed chunk of the unfinished file
     from mcap.exceptions import McapError
@@ -123,17 +137,20 @@ def test_sigkill_loses_at_most_the_last_second_and_recover_completes_the_bag(tmp
 def test_signal_closes_the_bag_with_every_message(tmp_path, guard, sig):
     log, bag_dir = tmp_path / "published.jsonl", tmp_path / "stopped"
     pub = publisher(log=log, log_dir=tmp_path, rate=25.0, rounds=50, session=SESSION)
-    rec = swarmgail(["record", "--out", str(bag_dir)], log_dir=tmp_path, name="recorder")
+    rec = swarmgail(["record", "--out", str(bag_dir), "--progress-period", "0.5"], log_dir=tmp_path, name="recorder")
     try:
         wait_for(lambda: read_log(log)[1], timeout=90, what="the publisher to finish")
+        wait_for(lambda: all(v == list(range(50)) for v in on_disk(bag_dir).values()), timeout=60, step=0.2,
+                 what="every published round in the bag")
         guard.note(rec.pid)
-        time.sleep(1.0)
         assert stop(rec, sig) == 0, (tmp_path / "recorder.err").read_text()
     finally:
         if rec.poll() is None:
             rec.kill()
         stop(pub, signal.SIGINT)
-    assert "wrote" in (tmp_path / "recorder.out").read_text()
+    out = (tmp_path / "recorder.out").read_text()
+    assert "wrote" in out
+    assert re.search(r"^recording: \d+\.\d s, \d+ messages, [\d.]+ (kB|MB)$", out, re.M), out
     bag = read_bag(bag_dir)
     assert bag.complete, bag.problems
     assert bag.scan.closed and bag.scan.indexed and bag.metadata["message_count"] == len(bag.messages)
@@ -174,11 +191,11 @@ def test_signal_closes_the_bag_with_every_message(tmp_path, guard, sig):
     assert odom == every
 
 
-def test_recorder_without_a_session_exits_2_and_writes_nothing(tmp_path):
+def test_recorder_without_a_session_exits_3_nobody_answered_and_writes_nothing(tmp_path):
     bag_dir = tmp_path / "never"
     result = subprocess.run([sys.executable, "-m", "swarmgail.cli", "record", "--out", str(bag_dir),
                              "--session-timeout", "1"], capture_output=True, text=True, timeout=60)
-    assert result.returncode == 2
+    assert result.returncode == 3
     assert result.stderr.strip().splitlines()[-1].startswith("error: no session")
     assert "Traceback" not in result.stderr
     assert not bag_dir.exists()
@@ -195,6 +212,29 @@ def test_recorder_refuses_a_system_running_another_mission(tmp_path, guard):
                                 capture_output=True, text=True, timeout=60)
     finally:
         stop(pub, signal.SIGINT)
-    assert result.returncode == 2, result.stderr
+    assert result.returncode == 1, result.stderr
     assert "mission is 'foraging', not 'aggregation'" in result.stderr.strip().splitlines()[-1]
     assert not bag_dir.exists()
+
+
+def test_a_second_simulator_joining_stops_the_recording_with_exit_1_and_a_closed_bag(tmp_path, guard):
+    """A second /clock in the domain (it steps back) ends the recording: exit 1 naming it, the bag closed."""
+    bag_dir = tmp_path / "mixed"
+    first = publisher(log=tmp_path / "first.jsonl", log_dir=tmp_path, rate=20.0, session=SESSION)
+    rec = swarmgail(["record", "--out", str(bag_dir)], log_dir=tmp_path, name="recorder")
+    second = None
+    try:
+        wait_for(lambda: bag_dir.exists() and len(read_log(tmp_path / "first.jsonl")[0]) > 40, timeout=90,
+                 what="the recording to start and the first clock to pass 4 s")
+        second = publisher(log=tmp_path / "second.jsonl", log_dir=tmp_path, rate=20.0)
+        code = rec.wait(timeout=90)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+        stop(first, signal.SIGINT)
+        if second is not None:
+            stop(second, signal.SIGINT)
+    err = (tmp_path / "recorder.err").read_text()
+    assert code == 1, err
+    assert re.search(r"error: /clock went back from [\d.]+ s to [\d.]+ s: another simulator in this ROS domain", err)
+    assert read_bag(bag_dir).scan.closed

@@ -9,7 +9,7 @@ from rclpy.parameter import parameter_dict_from_yaml_file
 from swarmgail import cli
 from swarmgail.node_params import ConfigError, node_parameters, read_params_file, write_params_file
 from swarmgail.ros2_cli import ros2_pub_line
-from swarmgail.ros_env import DEFAULT_DOMAIN_ID, apply_ros_defaults
+from swarmgail.ros_env import DEFAULT_DOMAIN_ID, LOCALHOST_PROFILE, apply_ros_defaults, localhost_profile_path
 
 DESIGN_LINE = ("ros2 topic pub --once /swarm/command std_msgs/msg/String "
                "\"{data: '{\\\"behavior\\\": \\\"come\\\", \\\"robots\\\": [0, 2], \\\"target\\\": [1.0, -0.5]}'}\"")
@@ -43,13 +43,15 @@ def test_teleop_and_beacon_dry_runs_print_the_message_and_the_ros2_line(capsys):
     assert json.loads(message) == {"behavior": "come", "robots": [0, 2], "target": [1.0, -0.5], "max_speed": 0.2,
                                    "id": "t1"}
     assert published_data(line) == message
-    assert cli.main(["beacon", "set", "--beacon=-1.3,0,0.5,come,1.3,0", "--beacon", "1,1,0.3,stop", "--dry-run"]) == 0
+    assert cli.main(["beacon", "set", "--beacon=-1.3,0,0.5,come,1.3,0", "--beacon", "1,1,0.3,stop", "--id", "s1",
+                     "--dry-run"]) == 0
     message, line = capsys.readouterr().out.splitlines()
-    assert json.loads(message) == {"beacons": [
+    assert json.loads(message) == {"id": "s1", "beacons": [
         {"id": "b0", "center": [-1.3, 0.0], "radius": 0.5, "behavior": "come", "target": [1.3, 0.0]},
         {"id": "b1", "center": [1.0, 1.0], "radius": 0.3, "behavior": "stop"}]}
     assert cli.main(["beacon", "clear", "--dry-run"]) == 0
-    assert json.loads(capsys.readouterr().out.splitlines()[0]) == {"beacons": []}
+    cleared = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert cleared["beacons"] == [] and cleared["id"].startswith("beacon-")
 
 
 def test_negative_coordinates_need_no_equals_sign(capsys):
@@ -104,8 +106,13 @@ def test_the_shipped_parameter_files_are_valid():
 
 
 def test_ros_defaults_keep_the_users_settings():
-    assert apply_ros_defaults({}) == {"ROS_DOMAIN_ID": DEFAULT_DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    env = apply_ros_defaults({})
+    assert env == {"ROS_DOMAIN_ID": DEFAULT_DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                   "FASTDDS_DEFAULT_PROFILES_FILE": str(localhost_profile_path())}
+    assert localhost_profile_path().read_text() == LOCALHOST_PROFILE
     mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
+    assert apply_ros_defaults(dict(mine)) == mine
+    mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTDDS_DEFAULT_PROFILES_FILE": "/p.xml"}
     assert apply_ros_defaults(dict(mine)) == mine
 
 
@@ -115,3 +122,21 @@ def test_a_clock_ahead_of_what_our_simulator_can_have_reached_is_foreign():
     assert not foreign_clock(8.7, elapsed=3.0, rate_factor=3.0)
     assert foreign_clock(1e6, elapsed=DOMAIN_CHECK - 1, rate_factor=0.0)
     assert not foreign_clock(1e6, elapsed=DOMAIN_CHECK + 1, rate_factor=0.0)
+
+
+def test_user_recordings_under_bags_are_ignored_by_git_and_the_shipped_ones_are_not():
+    import shutil
+    import subprocess
+
+    from swarm_sim_node.workspace import REPO_ROOT
+
+    if shutil.which("git") is None or not (REPO_ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+
+    def ignored(path: str) -> bool:
+        return subprocess.run(["git", "check-ignore", "-q", "--no-index", path], cwd=REPO_ROOT).returncode == 0
+    for path in ("bags/my_run/metadata.yaml", "bags/my_run/my_run_0.mcap", "bags/foraging/take2/take2_0.mcap",
+                 "bags/notes.txt"):
+        assert ignored(path), path
+    for path in ("bags/README.md", "bags/foraging/demo/demo_0.mcap", "bags/dispersion/demo/metadata.yaml"):
+        assert not ignored(path), path

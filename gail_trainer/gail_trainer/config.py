@@ -22,6 +22,7 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+from feature_aggregator.features import FEATURE_GROUPS
 from swarm_sim_node.missions import MISSIONS
 
 ALGOS = ("gail", "ppo")
@@ -46,7 +47,7 @@ class TrainConfig:
     demo_source: str = ""
     """Source of the demonstrations for the plots: human, scripted or ppo (empty: from the bags)."""
     arena: str = ""
-    """Arena file (empty: the mission's ros2_ws/config/arenas/<mission>.json)."""
+    """Arena file, or a demonstration bag recorded in it (empty: the mission's ros2_ws/config/arenas/<mission>.json; train gail: the bags')."""
     seed: int = 0
     """Seed of the policy, the discriminator and the training spawns (demonstrations replay from their bag's seed)."""
     timesteps: int = 1_000_000
@@ -54,13 +55,13 @@ class TrainConfig:
     envs: int = 64
     """Parallel environments (with --sim ros: in total over the lock-step nodes)."""
     robots: int = 3
-    """Robots per environment (paper: 3)."""
+    """Robots per environment (paper: 3; train gail: the bags')."""
     episode_seconds: float = 51.0
     """Episode length (s) (paper: 51)."""
     control_period: float = 1.0
-    """Control period (s) of the policy in simulation (paper: 1)."""
+    """Control period (s) of the policy in simulation (paper: 1; train gail: the bags')."""
     physics_dt: float = 0.1
-    """Physics integration step (s)."""
+    """Physics integration step (s) (train gail: the bags')."""
     sim: str = "inprocess"
     """Simulator backend: inprocess (fast) or ros (lock-step nodes driven by the gail_trainer node)."""
     sim_nodes: tuple[str, ...] = ("lockstep",)
@@ -99,14 +100,25 @@ class TrainConfig:
     """Discriminator updates per round."""
     demo_batch_size: int = 256
     """Expert (and as many generator) samples per discriminator update."""
+    disc_spectral_norm: bool = False
+    """Beyond the paper: spectral normalisation of the discriminator's linear layers (Miyato et al. 2018)."""
+    disc_input_noise: float = 0.0
+    """Beyond the paper: std of Gaussian noise added to the discriminator's normalised inputs while it trains."""
+    disc_drop: tuple[str, ...] = ()
+    """Feature groups the discriminator does not see, comma-separated: speed, grouping, coverage, visits, travel."""
+    bc_epochs: int = 0
+    """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
     torch_threads: int = 1
     """Torch intra-op threads (the simulator and the networks are small)."""
+    protection: bool = False
+    """Model the real robots' hardware protection layer in the simulator (swarm_sim_node.protection)."""
 
     def __post_init__(self) -> None:
         self.demos = _as_tuple(self.demos, str)
         self.sim_nodes = _as_tuple(self.sim_nodes, str)
         self.policy_hidden = _as_tuple(self.policy_hidden, int)
         self.disc_hidden = _as_tuple(self.disc_hidden, int)
+        self.disc_drop = _as_tuple(self.disc_drop, str)
         problems = self.problems()
         if problems:
             raise ValueError("; ".join(problems))
@@ -128,6 +140,14 @@ class TrainConfig:
                      "n_epochs", "minibatches", "disc_updates", "demo_batch_size", "torch_threads"):
             if getattr(self, name) < 1:
                 out.append(f"{name}: must be >= 1, got {getattr(self, name)}")
+        if bad := [g for g in self.disc_drop if g not in FEATURE_GROUPS]:
+            out.append(f"disc_drop: unknown feature groups {bad}; expected some of {', '.join(FEATURE_GROUPS)}")
+        elif len(set(self.disc_drop)) == len(FEATURE_GROUPS):
+            out.append("disc_drop: the discriminator needs at least one feature group")
+        if self.bc_epochs < 0:
+            out.append(f"bc_epochs: must be >= 0, got {self.bc_epochs}")
+        if not (math.isfinite(self.disc_input_noise) and self.disc_input_noise >= 0):
+            out.append(f"disc_input_noise: must be a number >= 0, got {self.disc_input_noise}")
         for name in ("episode_seconds", "control_period", "physics_dt", "learning_rate", "disc_lr", "ros_timeout"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -227,13 +247,22 @@ def add_config_arguments(parser: argparse.ArgumentParser, *, algo: str, skip: tu
             continue
         kind = hints[f.name]
         default = getattr(defaults, f.name)
+        help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {_shown(default)})")
+        if kind is bool:
+            parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, action=argparse.BooleanOptionalAction,
+                                default=None, help=help_text)
+            continue
         conv = str if typing.get_origin(kind) is tuple else kind
-        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-        help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {shown})")
         metavar = "LIST" if conv is str and kind is not str else {int: "N", float: "X"}.get(kind, f.name.upper())
         parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=conv, required=f.name in required,
                             default=None, help=help_text, metavar=metavar)
     parser.set_defaults(algo=algo)
+
+
+def _shown(default) -> str:
+    if isinstance(default, bool):
+        return "on" if default else "off"
+    return ",".join(map(str, default)) if isinstance(default, tuple) else str(default)
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:

@@ -51,7 +51,7 @@ from swarm_behaviors.commands import BEHAVIORS
 from swarm_behaviors.node import STATE_QOS
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena
-from swarm_sim_node.qos import subscription_events
+from swarm_sim_node.qos import COMMAND_QOS, subscription_events
 from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, stamp_to_ns
 from swarm_sim_node.spin import run_node
 from swarm_bags.errors import BagError
@@ -117,10 +117,10 @@ class SwarmUiNode(Node):
         self.create_subscription(Float32MultiArray, topics.FEATURES, self._on_features, 10)
         self.create_subscription(Float32, topics.REWARD, self._on_reward, 10)
         self.create_subscription(String, topics.BEHAVIOR_STATE, self._on_behavior_state, STATE_QOS)
-        self.create_subscription(String, topics.COMMAND_STATUS, self._on_status, 10)
+        self.create_subscription(String, topics.COMMAND_STATUS, self._on_status, COMMAND_QOS)
         self.create_subscription(String, SESSION, self._on_session, SESSION_QOS)
-        self._command_pub = self.create_publisher(String, topics.COMMAND, 10)
-        self._beacons_pub = self.create_publisher(String, topics.BEACONS, 10)
+        self._command_pub = self.create_publisher(String, topics.COMMAND, COMMAND_QOS)
+        self._beacons_pub = self.create_publisher(String, topics.BEACONS, COMMAND_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, MARKER_TOPIC, 10)
         self._wake = self.create_guard_condition(self._drain_actions)
         """Triggered by the web thread for each queued action: no polling while nothing happens."""
