@@ -37,15 +37,18 @@ def test_by_default_the_colours_come_from_the_colour_topic_not_the_arena(tmp_pat
             wait_until(lambda: all(len(probe.received(f"/robot_{i}/ground_color")) >= 10 for i in range(ROBOTS)),
                        120, "the robots' colours")
             wait_until(lambda: len(probe.received("/swarm/reward")) >= 2, 120, "rewards")
-            before = len(probe.received("/swarm/reward"))
-            assert probe.call("/feature_aggregator/reset", Trigger).success
-            wait_until(lambda: 10.0 * ROBOTS in probe.received("/swarm/reward")[before:], 120,
-                       "the pick-ups of the new episode")
-            picked = before + probe.received("/swarm/reward")[before:].index(10.0 * ROBOTS)
-            wait_until(lambda: len(probe.received("/swarm/reward")) >= picked + 4, 120, "3 more rewards")
-            rewards = probe.received("/swarm/reward")
+            # the first episode may start before the first colour message (its first ticks then read
+            # gray), so the episode judged is one started after colours have been arriving
+            for _ in range(2):
+                before = len(probe.received("/swarm/reward"))
+                assert probe.call("/feature_aggregator/reset", Trigger, timeout=120).success
+                wait_until(lambda: 10.0 * ROBOTS in probe.received("/swarm/reward")[before:], 120,
+                           "the pick-ups of the new episode")
+                picked = before + probe.received("/swarm/reward")[before:].index(10.0 * ROBOTS)
+                wait_until(lambda: len(probe.received("/swarm/reward")) >= picked + 4, 120, "3 more rewards")
+            rewards = probe.received("/swarm/reward")[before:]
         finally:
             probe.close()
     assert {c for i in range(ROBOTS) for c in probe.messages[f"/robot_{i}/ground_color"]} == {2}
-    # loaded since the first episode's first tick, nobody scores until the reset empties their hands
-    assert rewards[1:picked] == [0.0] * (picked - 1) and rewards[picked + 1:] == [0.0] * (len(rewards) - picked - 1)
+    # loaded since the previous episode's first tick, nobody scores until the reset empties their hands
+    assert sorted(rewards) == [0.0] * (len(rewards) - 1) + [10.0 * ROBOTS], rewards
