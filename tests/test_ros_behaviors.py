@@ -7,7 +7,6 @@ probe publisher; robot positions are read from the pose topics.
 import json
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -15,6 +14,7 @@ from geometry_msgs.msg import PoseStamped, Twist
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from swarm_sim_node.qos import COMMAND_QOS
 from swarm_sim_node.robot_model import RADIUS
 from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
 
@@ -30,14 +30,15 @@ def swarm(tmp_path_factory):
     common = {"robots": ROBOTS, "arena_file": arena_path("foraging"), "seed": 5}
     params = {"swarm_sim": {**common, "rate_factor": 4.0},
               "swarm_behaviors": {**common, "use_sim_time": True}}
-    with running_nodes([SIM, BEHAVIORS], params, log_dir):
+    with running_nodes([SIM, BEHAVIORS], params, log_dir) as supervisor:
         probe = Probe()
+        probe.behaviors_log = supervisor.processes[1].log_path
         try:
             for i in range(ROBOTS):
                 probe.record(f"/vicon/robot_{i}/robot_{i}", PoseStamped,
                              convert=lambda m: (m.pose.position.x, m.pose.position.y,
                                                   m.header.stamp.sec + m.header.stamp.nanosec * 1e-9))
-            probe.record("/swarm/command_status", String, convert=lambda m: json.loads(m.data))
+            probe.record("/swarm/command_status", String, qos=COMMAND_QOS, convert=lambda m: json.loads(m.data))
             for i in range(ROBOTS):
                 probe.record(f"/robot_{i}/cmd_vel", Twist, convert=lambda m: (m.linear.x, m.angular.z))
             wait_until(lambda: all(probe.received(f"/vicon/robot_{i}/robot_{i}") for i in range(ROBOTS)), 30, "poses")
@@ -61,16 +62,18 @@ def swarmgail(*args: str) -> subprocess.CompletedProcess:
 
 
 def settle(probe, seconds: float = 1.0) -> np.ndarray:
-    """Positions once no robot has moved more than 1 mm in ``seconds`` of wall time."""
-    deadline = time.monotonic() + 40
-    before = positions(probe)
-    while True:
-        time.sleep(seconds)
-        now = positions(probe)
-        if np.abs(now - before).max() < 1e-3:
-            return now
-        assert time.monotonic() < deadline, "the robots never came to rest"
-        before = now
+    """Positions once no robot has moved more than 1 mm over ``seconds`` of simulated time (pose stamps),
+    all of it after the call."""
+    since = max(p[-1, 2] for p in paths(probe))
+
+    def rested() -> bool:
+        for p in paths(probe):
+            recent = p[p[:, 2] >= p[-1, 2] - seconds]
+            if p[-1, 2] - seconds < since or np.abs(recent[:, :2] - recent[-1, :2]).max() >= 1e-3:
+                return False
+        return True
+    wait_until(rested, 60, "the robots to come to rest")
+    return positions(probe)
 
 
 def fresh_start(probe) -> np.ndarray:
@@ -149,6 +152,8 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
         ('{"behavior": "come", "robots": "all", "target": [NaN, 0.0]}', "target[0]: must be finite"),
         ('{"behavior": "come", "robots": "all", "target": [1e400, 0.0]}', "target[0]: must be finite"),
         ('{"behavior": "stop", "robots": [100000000000000000000000000]}', "robots[0]: robot id"),
+        ('{"behavior": "stop", "robots": [' + "9" * 5000 + "]}",
+         "robots[0]: must be an integer robot id, got an integer of 5000 digits"),
         ("x" * 1_000_000, "data: too large"),
         ('{"behavior": 7, "robots": "all"}', "behavior: must be a string"),
         ("[1, 2, 3]", "data: must be a JSON object"),
@@ -160,8 +165,8 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
         ("\u0000\ufffd", "data: not valid JSON"),
     ]
     fresh_start(probe)
-    commands = probe.publisher("/swarm/command", String)
-    beacons = probe.publisher("/swarm/beacons", String)
+    commands = probe.publisher("/swarm/command", String, qos=COMMAND_QOS)
+    beacons = probe.publisher("/swarm/beacons", String, qos=COMMAND_QOS)
     probe.clear("/swarm/command_status")
     for text, _ in bad_commands:
         commands.publish(String(data=text))
@@ -177,8 +182,66 @@ def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_
     for (text, reason), status in zip(bad_commands + bad_beacons, by_kind("command")[:-1] + by_kind("beacons")):
         assert status["status"] == "rejected" and status["reason"].startswith(reason), (text[:60], status)
     assert by_kind("command")[-1] == {"status": "accepted", "kind": "command", "id": None}
+    assert "Traceback" not in probe.behaviors_log.read_text(errors="replace")
 
     target = np.array([1.0, -0.5])
     wait_until(lambda: (np.linalg.norm(positions(probe)[[0, 2]] - target, axis=1)
                         < np.linalg.norm(start[[0, 2]] - target, axis=1) - 0.3).all(), 30,
                "robots 0 and 2 to approach the target")
+
+
+def test_a_burst_of_commands_and_beacon_sets_is_answered_completely_and_in_order(swarm):
+    """50 commands back to back then a stop, and 50 beacon sets: every one answered, in the order sent.
+
+    The publisher uses the node's command QoS (reliable, keep-all), as every project client
+    does; a keep-last sender would itself drop samples of a burst before they are delivered.
+    """
+    probe = swarm
+    commands = probe.publisher("/swarm/command", String, qos=COMMAND_QOS)
+    beacons = probe.publisher("/swarm/beacons", String, qos=COMMAND_QOS)
+    wait_until(lambda: commands.get_subscription_count() > 0 and beacons.get_subscription_count() > 0, 15,
+               "the behaviours node's subscriptions")
+    probe.clear("/swarm/command_status")
+    sent = []
+    for k in range(50):
+        behavior = ("random", "deploy", "stop")[k % 3]
+        sent.append(("command", f"burst-{k}"))
+        commands.publish(String(data=json.dumps({"behavior": behavior, "robots": "all", "id": f"burst-{k}"})))
+    sent.append(("command", "burst-stop"))
+    commands.publish(String(data=json.dumps({"behavior": "stop", "robots": "all", "id": "burst-stop"})))
+    for k in range(50):
+        sent.append(("beacons", f"set-{k}"))
+        zone = {"center": [0.0, 0.0], "radius": 0.1 + 0.01 * k, "behavior": "stop"}
+        beacons.publish(String(data=json.dumps({"id": f"set-{k}", "beacons": [zone] if k < 49 else []})))
+
+    def answered(kind):
+        return [s["id"] for s in probe.received("/swarm/command_status") if s["kind"] == kind]
+    wait_until(lambda: len(answered("command")) >= 51 and len(answered("beacons")) >= 50, 60,
+               "an answer to every command and beacon set of the burst")
+    assert answered("command") == [i for kind, i in sent if kind == "command"]
+    assert answered("beacons") == [i for kind, i in sent if kind == "beacons"]
+    assert all(s["status"] == "accepted" for s in probe.received("/swarm/command_status"))
+    wait_until(lambda: all(np.abs(np.array(probe.received(f"/robot_{i}/cmd_vel")[-3:])).max() == 0
+                           for i in range(ROBOTS)), 30, "every robot commanded to stop by the final stop")
+
+
+def test_behavior_state_is_latched_and_a_bad_arena_file_refuses_the_reset(swarm, tmp_path):
+    """A late subscriber gets the latest state at once; an arena_file that does not load leaves the old arena."""
+    from swarm_behaviors.node import STATE_QOS
+
+    probe = swarm
+    probe.record("/swarm/behavior_state", String, qos=STATE_QOS, convert=lambda m: json.loads(m.data))
+    wait_until(lambda: probe.received("/swarm/behavior_state"), 20, "the latched behaviour state")
+    state = probe.received("/swarm/behavior_state")[-1]
+    assert len(state["behaviors"]) == ROBOTS and len(state["targets"]) == ROBOTS and "beacons" in state
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"version": 1, "mission": "foraging", "walls": [{"start": [0, 0], "end": [0, 0]}]}')
+    assert all(r.successful for r in probe.set_parameters("swarm_behaviors", {"arena_file": str(bad)}))
+    try:
+        response = probe.call("/swarm_behaviors/reset", Trigger)
+        assert not response.success and "walls[0]: has zero length" in response.message, response.message
+    finally:
+        probe.set_parameters("swarm_behaviors", {"arena_file": arena_path("foraging")})
+    assert probe.call("/swarm_behaviors/reset", Trigger).success
+    done = swarmgail("teleop", "stop", "--robots", "all")
+    assert done.returncode == 0 and done.stdout.startswith("accepted"), done.stdout + done.stderr

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -37,7 +38,8 @@ def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
     done = subprocess.run(sim_command("--duration", "8"), capture_output=True, text=True, timeout=90)
     assert done.returncode == 0, done.stdout + done.stderr
     started = dict(STARTED.findall(done.stdout))
-    assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator"}
+    assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator", "swarm_ui"}
+    assert re.search(r"^swarmgail sim: mission .*; open http://127\.0\.0\.1:\d+/$", done.stdout.splitlines()[0]), done.stdout
     assert STATUS.search(done.stdout), done.stdout
     assert done.stdout.rstrip().endswith("stopped cleanly")
     assert all(gone(int(pid)) for pid in started.values())
@@ -45,7 +47,7 @@ def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
 
 @pytest.mark.ros
 def test_a_node_that_dies_makes_sim_exit_non_zero_naming_it(tmp_path):
-    proc = subprocess.Popen(sim_command("--log-dir", str(tmp_path)), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    proc = subprocess.Popen(sim_command("--log-dir", str(tmp_path), "--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout], daemon=True).start()
@@ -73,21 +75,21 @@ def test_a_node_that_dies_makes_sim_exit_non_zero_naming_it(tmp_path):
 @pytest.mark.ros
 def test_a_second_sim_in_the_same_domain_gives_way_and_the_first_keeps_running():
     """The newcomer stops its nodes and exits 1 naming the other run; the first is untouched."""
-    first = subprocess.Popen(sim_command(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(sim_command("--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in first.stdout], daemon=True).start()
     deadline = time.monotonic() + 60
     try:
         while not STATUS.search(lines.get(timeout=max(deadline - time.monotonic(), 0.1))):
             pass
-        second = subprocess.run(sim_command("--duration", "20"), capture_output=True, text=True, timeout=90)
+        second = subprocess.run(sim_command("--duration", "20", "--no-ui"), capture_output=True, text=True, timeout=90)
         assert second.returncode == 1, (second.stdout, first.poll() is not None and first.stderr.read())
         # told apart by the first run's session, or by its clock being ahead of any this run could have
         assert re.search(r"error: (another swarmgail sim \(pid \d+ on .+\)|/clock went back from [\d.]+ s to [\d.]+ s: "
                          r"another simulator) is already running in ROS_DOMAIN_ID=", second.stderr), second.stderr
         assert "did not stop cleanly" not in second.stderr, second.stderr
         started = dict(STARTED.findall(second.stdout))
-        assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator"}
+        assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator"}  # --no-ui
         assert all(gone(int(pid)) for pid in started.values())
         assert first.poll() is None
         first.send_signal(signal.SIGINT)
@@ -96,3 +98,56 @@ def test_a_second_sim_in_the_same_domain_gives_way_and_the_first_keeps_running()
         if first.poll() is None:
             first.kill()
             first.wait()
+
+
+@pytest.mark.ros
+def test_demo_refuses_a_running_sim_which_says_paused_and_keeps_its_logs(tmp_path):
+    """`swarmgail demo` in a busy domain exits 1 without touching the sim; the sim's status says PAUSED
+    while paused, and its node-log folder outlives a clean stop."""
+    from std_srvs.srv import Trigger
+
+    from ros_system import Probe
+
+    sim = subprocess.Popen(sim_command("--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines: queue.Queue[str] = queue.Queue()
+    reader = threading.Thread(target=lambda: [lines.put(line) for line in sim.stdout], daemon=True)
+    reader.start()
+    seen: list[str] = []
+
+    def read_until(pattern, timeout: float = 60) -> re.Match:
+        deadline = time.monotonic() + timeout
+        while True:
+            seen.append(lines.get(timeout=max(deadline - time.monotonic(), 0.1)))
+            found = re.search(pattern, seen[-1])
+            if found:
+                return found
+    probe = None
+    try:
+        log_dir = read_until(r"node logs and parameters in (\S+)").group(1)
+        read_until(STATUS)
+        demo = subprocess.run([sys.executable, "-m", "swarmgail.cli", "demo", "--mission", "foraging", "--out",
+                               str(tmp_path / "hijack")], capture_output=True, text=True, timeout=120)
+        assert demo.returncode == 1, demo.stdout + demo.stderr
+        assert re.search(r"error: ROS_DOMAIN_ID=\d+ is busy: .*(swarmgail pid \d+|/clock|/swarm_sim/pause)",
+                         demo.stderr), demo.stderr
+        assert not (tmp_path / "hijack").exists()
+        probe = Probe("pause_probe")
+        assert probe.call("/swarm_sim/pause", Trigger).success
+        read_until(r"\| PAUSED \(clock still for \d+ s")
+        assert probe.call("/swarm_sim/resume", Trigger).success
+        read_until(r"RTF\s+[\d.]+ \| reward")
+        assert sim.poll() is None
+        sim.send_signal(signal.SIGINT)
+        assert sim.wait(timeout=30) == 0
+        stderr = sim.stderr.read()
+        assert "warning" not in stderr and "went back" not in stderr, stderr  # the demo never touched it
+    finally:
+        if probe is not None:
+            probe.close()
+        if sim.poll() is None:
+            sim.kill()
+            sim.wait()
+    reader.join(timeout=10)
+    rest = "".join(seen) + "".join(lines.get() for _ in range(lines.qsize()))
+    assert f"node logs kept in {log_dir}" in rest, rest
+    assert (Path(log_dir) / "swarm_sim.log").exists() and (Path(log_dir) / "params.yaml").exists()

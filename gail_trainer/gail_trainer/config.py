@@ -47,7 +47,7 @@ class TrainConfig:
     demo_source: str = ""
     """Source of the demonstrations for the plots: human, scripted or ppo (empty: from the bags)."""
     arena: str = ""
-    """Arena file (empty: the mission's ros2_ws/config/arenas/<mission>.json)."""
+    """Arena file, or a demonstration bag recorded in it (empty: the mission's ros2_ws/config/arenas/<mission>.json; train gail: the bags')."""
     seed: int = 0
     """Seed of the policy, the discriminator and the training spawns (demonstrations replay from their bag's seed)."""
     timesteps: int = 1_000_000
@@ -55,13 +55,13 @@ class TrainConfig:
     envs: int = 64
     """Parallel environments (with --sim ros: in total over the lock-step nodes)."""
     robots: int = 3
-    """Robots per environment (paper: 3)."""
+    """Robots per environment (paper: 3; train gail: the bags')."""
     episode_seconds: float = 51.0
     """Episode length (s) (paper: 51)."""
     control_period: float = 1.0
-    """Control period (s) of the policy in simulation (paper: 1)."""
+    """Control period (s) of the policy in simulation (paper: 1; train gail: the bags')."""
     physics_dt: float = 0.1
-    """Physics integration step (s)."""
+    """Physics integration step (s) (train gail: the bags')."""
     sim: str = "inprocess"
     """Simulator backend: inprocess (fast) or ros (lock-step nodes driven by the gail_trainer node)."""
     sim_nodes: tuple[str, ...] = ("lockstep",)
@@ -110,6 +110,8 @@ class TrainConfig:
     """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
     torch_threads: int = 1
     """Torch intra-op threads (the simulator and the networks are small)."""
+    protection: bool = False
+    """Model the real robots' hardware protection layer in the simulator (swarm_sim_node.protection)."""
 
     def __post_init__(self) -> None:
         self.demos = _as_tuple(self.demos, str)
@@ -223,15 +225,6 @@ def _as_tuple(value, kind) -> tuple:
     return tuple(kind(v.strip()) if isinstance(v, str) else kind(v) for v in value)
 
 
-def _parse_bool(text: str) -> bool:
-    value = text.strip().lower()
-    if value in ("1", "true", "yes", "on"):
-        return True
-    if value in ("0", "false", "no", "off"):
-        return False
-    raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
-
-
 def field_docs(cls=TrainConfig) -> dict[str, str]:
     """The docstring under each field of a dataclass, read from its source."""
     tree = ast.parse(inspect.getsource(cls))
@@ -254,14 +247,22 @@ def add_config_arguments(parser: argparse.ArgumentParser, *, algo: str, skip: tu
             continue
         kind = hints[f.name]
         default = getattr(defaults, f.name)
-        conv = str if typing.get_origin(kind) is tuple else _parse_bool if kind is bool else kind
-        shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-        help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {shown})")
-        metavar = "LIST" if conv is str and kind is not str else {int: "N", float: "X", bool: "BOOL"}.get(
-            kind, f.name.upper())
+        help_text = docs.get(f.name, "") + ("" if f.name in required else f" (default: {_shown(default)})")
+        if kind is bool:
+            parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, action=argparse.BooleanOptionalAction,
+                                default=None, help=help_text)
+            continue
+        conv = str if typing.get_origin(kind) is tuple else kind
+        metavar = "LIST" if conv is str and kind is not str else {int: "N", float: "X"}.get(kind, f.name.upper())
         parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, type=conv, required=f.name in required,
                             default=None, help=help_text, metavar=metavar)
     parser.set_defaults(algo=algo)
+
+
+def _shown(default) -> str:
+    if isinstance(default, bool):
+        return "on" if default else "off"
+    return ",".join(map(str, default)) if isinstance(default, tuple) else str(default)
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:

@@ -92,7 +92,7 @@ def test_trivial_policies_do_what_they_say():
 def test_discriminator_options_from_the_command_line():
     parser = argparse.ArgumentParser()
     add_config_arguments(parser, algo="gail")
-    args = parser.parse_args(["--mission", "dispersion", "--out", "x", "--demos", "b", "--disc-spectral-norm", "true",
+    args = parser.parse_args(["--mission", "dispersion", "--out", "x", "--demos", "b", "--disc-spectral-norm",
                               "--disc-input-noise", "0.3", "--disc-drop", "coverage,travel", "--bc-epochs", "2"])
     cfg = config_from_args(args)
     assert (cfg.disc_spectral_norm, cfg.disc_input_noise, cfg.disc_drop, cfg.bc_epochs) == (

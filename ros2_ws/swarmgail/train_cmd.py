@@ -8,16 +8,24 @@ Examples::
     swarmgail train ppo --mission full_speed --out runs/fs --sim ros --launch-sim-nodes 2
 
 Restarting the same command after an interruption resumes the run from its last
-snapshot. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
+snapshot, exactly as if it had not been interrupted. ``train gail`` takes the robots,
+control period, physics step and arena from the demonstration bags unless given; an
+option that contradicts a bag, or bags that contradict each other, are refused.
+``--launch-sim-nodes K`` starts K local lock-step nodes (localhost discovery
+and the loopback-only FastDDS profile of :mod:`swarmgail.ros_env`, in the user's
+ROS_DOMAIN_ID); it exits 1 when nodes of their names already run in the domain, and the
+nodes die with the trainer. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
 ``runs/NAME/config.json``.
 """
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 
-from gail_trainer.config import add_config_arguments, config_from_args
+from gail_trainer.config import add_config_arguments, config_from_args, explicit_fields
+from gail_trainer.demonstrations import fit_to_demonstrations
 from gail_trainer.run_files import RunConflict
 
 from swarm_sim_node.workspace import REPO_ROOT
@@ -40,12 +48,19 @@ def run(args: argparse.Namespace) -> int:
     from gail_trainer.lockstep_launch import lockstep_nodes
     from gail_trainer.swarm_task import default_arena_path
     from gail_trainer.train import train
+    from swarm_sim_node.domain import DomainBusy
+    from swarmgail.ros_env import apply_ros_defaults
 
     try:
         cfg = config_from_args(args)
     except ValueError as exc:
         print(f"swarmgail train {args.algo}: {exc}", file=sys.stderr)
         return 2
+    try:
+        cfg = fit_to_demonstrations(cfg, given=explicit_fields(args))
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
+        return 1
     launch = args.launch_sim_nodes
     if launch and cfg.sim != "ros":
         print("swarmgail train: --launch-sim-nodes needs --sim ros", file=sys.stderr)
@@ -53,12 +68,20 @@ def run(args: argparse.Namespace) -> int:
     if launch and not 1 <= launch <= cfg.envs:
         print(f"swarmgail train: --launch-sim-nodes must be in [1, --envs={cfg.envs}]", file=sys.stderr)
         return 2
+    if launch:  # local nodes only: localhost discovery and the loopback-only profile, in the user's domain
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        apply_ros_defaults(os.environ, domain_id=os.environ.get("ROS_DOMAIN_ID", "0"))
     with contextlib.ExitStack() as stack:
         if launch:
             shards = [cfg.envs // launch + (k < cfg.envs % launch) for k in range(launch)]
-            names = stack.enter_context(lockstep_nodes(
-                shards, robots=cfg.robots, arena_file=cfg.arena or default_arena_path(cfg.mission),
-                physics_dt=cfg.physics_dt, control_period=cfg.control_period))
+            try:
+                names = stack.enter_context(lockstep_nodes(
+                    shards, robots=cfg.robots, arena_file=cfg.arena or default_arena_path(cfg.mission),
+                    physics_dt=cfg.physics_dt, control_period=cfg.control_period,
+                    protection=cfg.protection))
+            except DomainBusy as exc:
+                print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
+                return 1
             cfg.sim_nodes = tuple(names)
         try:
             policy = train(cfg, overwrite=args.overwrite, progress=not args.no_progress)

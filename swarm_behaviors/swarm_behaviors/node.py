@@ -13,17 +13,37 @@ the previous step, and publishes each robot's command on ``cmd_vel_topic``
 has reported a pose it commands everyone to stand still; a robot whose pose is older
 than ``pose_timeout`` seconds is commanded to stand still (with a warning).
 
+A robot whose ``cmd_vel`` topic has another publisher (a controller node running a
+policy on it, or a person's ``ros2 topic pub``) is *released*: the node stops
+publishing its commands, so that no two publishers fight over one ``cmd_vel``, and
+logs it once. It checks the graph every ``release_period`` seconds; a released robot
+whose other publisher is gone is taken back standing still (behaviour stop).
+
 Every command and beacon set is answered on ``/swarm/command_status`` (std_msgs/String):
 ``{"status": "accepted" | "rejected", "kind": "command" | "beacons", "id": ...,
-"reason": "field: problem"}`` (``id`` is the command's, when it could be read). No
-message, however malformed, stops the node.
+"reason": "field: problem"}`` (``id`` is the command's or beacon set's, when it could be
+read). No message, however malformed, stops the node, and none that reaches it is lost:
+the three topics are reliable and keep-all (:data:`swarm_sim_node.qos.COMMAND_QOS`), and
+each callback handles every message queued on its topic, in arrival order, before the
+next control tick.
+
+It also publishes ``/swarm/behavior_state`` (std_msgs/String, JSON, latched:
+reliable, transient local, depth 1) whenever a behaviour, target or the beacon set
+changes, and at least every ``state_period`` seconds: ``{"stamp": ns, "behaviors":
+["stop", ...], "targets": [[x, y] | null, ...], "beacons": [beacon objects]}`` (one
+entry per robot; the node clock's stamp). Viewers such as the browser tool show it;
+no controller reads it.
 
 Service ``~/reset`` (std_srvs/Trigger): every robot back to stop, the arena's beacons
-restored, random draws re-seeded from ``seed``.
+restored, random draws re-seeded from ``seed``. If the ``arena_file`` parameter was
+changed since the last (re)load, the arena is read again first (for the bounds and
+beacons); a file that does not load refuses the reset and keeps the old arena.
 
 Parameters (``ros2_ws/config/swarm_behaviors.yaml``): ``robots``, ``arena_file`` ("" =
 the empty 4 m x 4 m arena), ``seed``, ``rate`` (Hz), ``pose_timeout`` (s),
-``pose_topic``, ``bumper_topic``, ``cmd_vel_topic``, ``cmd_vel_stamped``, ``reliable``.
+``pose_topic``, ``bumper_topic``, ``cmd_vel_topic``, ``cmd_vel_stamped``, ``reliable``,
+``state_period`` (s), ``release_period`` (s). Only ``arena_file`` may be changed while
+running (it takes effect at the next reset).
 """
 from __future__ import annotations
 
@@ -37,15 +57,15 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from swarm_behaviors.commands import MAX_ID_LENGTH, CommandError, decode, parse_beacons, parse_command
+from swarm_behaviors.commands import Command, CommandError, parse_beacons, parse_command, request_id
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
-from swarm_sim_node.arena import Arena, load_arena
-from swarm_sim_node.qos import publisher_events, subscription_events
+from swarm_sim_node.arena import Arena, ArenaError, load_arena
+from swarm_sim_node.qos import COMMAND_QOS, publisher_events, subscription_events, take_queued
 from swarm_sim_node.ros_messages import quaternion_to_yaw
 from swarm_sim_node.spin import run_node
 
@@ -53,6 +73,9 @@ NODE_NAME = "swarm_behaviors"
 READ_ONLY = ParameterDescriptor(read_only=True)
 WARN_PERIOD = 5.0
 """Wall seconds between repeated warnings about the same robot."""
+STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""QoS of the latched ``/swarm/behavior_state``."""
+EMPTY_ARENA = Arena(mission="standing_still", name="empty")
 
 
 class SwarmBehaviorsNode(Node):
@@ -60,17 +83,20 @@ class SwarmBehaviorsNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        p = {name: self.declare_parameter(name, default, READ_ONLY).value for name, default in (
+        p = {name: self.declare_parameter(name, default, None if name == "arena_file" else READ_ONLY).value
+             for name, default in (
             ("robots", 3), ("arena_file", ""), ("seed", 0), ("rate", 10.0), ("pose_timeout", 1.0),
             ("pose_topic", topics.POSE), ("bumper_topic", topics.BUMPER), ("cmd_vel_topic", topics.CMD_VEL),
-            ("cmd_vel_stamped", False), ("reliable", True))}
+            ("cmd_vel_stamped", False), ("reliable", True), ("state_period", 1.0), ("release_period", 1.0))}
         n = p["robots"]
         if not 1 <= n <= 1000:
             raise ValueError(f"robots must be in [1, 1000], got {n}")
-        if not (math.isfinite(p["rate"]) and p["rate"] > 0 and p["pose_timeout"] > 0):
-            raise ValueError(f"rate and pose_timeout must be positive, got {p['rate']}, {p['pose_timeout']}")
+        if not (math.isfinite(p["rate"]) and p["rate"] > 0 and p["pose_timeout"] > 0 and p["release_period"] > 0):
+            raise ValueError(f"rate, pose_timeout and release_period must be positive, got {p['rate']}, "
+                             f"{p['pose_timeout']}, {p['release_period']}")
         self.n_robots = n
-        self.arena = load_arena(p["arena_file"]) if p["arena_file"] else Arena(mission="standing_still", name="empty")
+        self._arena_file = p["arena_file"]
+        self.arena = load_arena(self._arena_file) if self._arena_file else EMPTY_ARENA
         self._seed = p["seed"]
         self.behaviors = SwarmBehaviors(n_envs=1, n_robots=n, arena=self.arena, seed=self._seed)
         self._period = 1.0 / p["rate"]
@@ -90,19 +116,27 @@ class SwarmBehaviorsNode(Node):
                                      lambda m, i=i: self._on_pose(i, m), qos, event_callbacks=subscription_events(i))
             self.create_subscription(Bool, topics.robot_topic(p["bumper_topic"], i),
                                      lambda m, i=i: self._on_bumper(i, m), qos, event_callbacks=subscription_events(i))
-        self.create_subscription(String, topics.COMMAND, self._on_command, 10)
-        self.create_subscription(String, topics.BEACONS, self._on_beacons, 10)
-        self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, 10)
+        self._command_sub = self.create_subscription(String, topics.COMMAND, self._on_command, COMMAND_QOS)
+        self._beacons_sub = self.create_subscription(String, topics.BEACONS, self._on_beacons, COMMAND_QOS)
+        self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, COMMAND_QOS)
         self._stamped = p["cmd_vel_stamped"]
         msg_type = TwistStamped if self._stamped else Twist
         self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10,
                                                 event_callbacks=publisher_events(i)) for i in range(n)]
         self._cmd_msgs = [msg_type() for _ in range(n)]
+        self._cmd_topics = [topics.robot_topic(p["cmd_vel_topic"], i) for i in range(n)]
+        self.released = np.zeros(n, dtype=bool)
+        """Robots whose cmd_vel another node publishes: this node sends them nothing."""
         if self._stamped:
             for i, m in enumerate(self._cmd_msgs):
                 m.header.frame_id = topics.robot_topic(topics.BASE_FRAME, i)
+        self._state_pub = self.create_publisher(String, topics.BEHAVIOR_STATE, STATE_QOS)
+        self._state_period_ns = int(p["state_period"] * 1e9)
+        self._state_key = None
+        self._state_ns: int | None = None
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_timer(self._period, self._on_timer)
+        self.create_timer(float(p["release_period"]), self._check_releases)
         self.get_logger().info(f"{n} robots, arena {p['arena_file'] or 'empty'!r}, commands at {p['rate']:g} Hz")
 
     # ------------------------------------------------------------ inputs
@@ -123,13 +157,17 @@ class SwarmBehaviorsNode(Node):
 
     def _on_command(self, msg: String) -> None:
         self._handle("command", msg.data)
+        for queued in take_queued(self._command_sub):
+            self._handle("command", queued.data)
 
     def _on_beacons(self, msg: String) -> None:
         self._handle("beacons", msg.data)
+        for queued in take_queued(self._beacons_sub):
+            self._handle("beacons", queued.data)
 
     def _handle(self, kind: str, data: str) -> None:
         """Parse and apply one command or beacon set; always answer on the status topic."""
-        status = {"status": "accepted", "kind": kind, "id": _command_id(data) if kind == "command" else None}
+        status = {"status": "accepted", "kind": kind, "id": request_id(data)}
         try:
             if kind == "command":
                 command = parse_command(data, n_robots=self.n_robots, bounds=self.arena.bounds)
@@ -146,6 +184,16 @@ class SwarmBehaviorsNode(Node):
         self._status_pub.publish(String(data=json.dumps(status)))
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        path = self.get_parameter("arena_file").value
+        if path != self._arena_file:
+            try:
+                arena = load_arena(path) if path else EMPTY_ARENA
+            except ArenaError as exc:
+                response.success, response.message = False, f"reset refused, arena_file {path!r}: {exc}"
+                self.get_logger().error(response.message)
+                return response
+            self.arena, self._arena_file = arena, path
+            self.behaviors = SwarmBehaviors(n_envs=1, n_robots=self.n_robots, arena=arena, seed=self._seed)
         self.behaviors.reset(seed=self._seed)
         self._bumper[...] = False
         self._last_act_ns = None
@@ -173,11 +221,38 @@ class SwarmBehaviorsNode(Node):
                 for i in np.flatnonzero(stale):
                     self._warn(i, f"no pose for {(now - self._pose_ns[i]) / 1e9:.1f} s: commanded to stand still")
         self._publish(cmd[0], now)
+        self._publish_state(now)
+
+    def _publish_state(self, now_ns: int) -> None:
+        """Publish ``/swarm/behavior_state`` if it changed or ``state_period`` has passed."""
+        b = self.behaviors
+        key = (b.behavior.tobytes(), np.nan_to_num(b.target, nan=1e9).tobytes(), b.beacons)
+        if key == self._state_key and self._state_ns is not None and now_ns - self._state_ns < self._state_period_ns:
+            return
+        self._state_key, self._state_ns = key, now_ns
+        targets = [None if np.isnan(t[0]) else [round(float(t[0]), 4), round(float(t[1]), 4)] for t in b.target[0]]
+        state = {"stamp": now_ns, "behaviors": b.behavior_names()[0].tolist(), "targets": targets,
+                 "beacons": [beacon.to_dict() for beacon in b.beacons]}
+        self._state_pub.publish(String(data=json.dumps(state)))
+
+    def _check_releases(self) -> None:
+        """Release the robots whose cmd_vel has another publisher; take back those it left."""
+        others = np.array([self.count_publishers(t) > 1 for t in self._cmd_topics])
+        taken_back = np.flatnonzero(self.released & ~others)
+        for i in np.flatnonzero(others & ~self.released):
+            self.get_logger().info(f"robot_{i}: released, {self._cmd_topics[i]} has another publisher")
+        if taken_back.size:
+            self.behaviors.apply(Command("stop", robots=tuple(int(i) for i in taken_back)))
+            self.get_logger().info(f"robots {taken_back.tolist()}: taken back (standing still), their cmd_vel "
+                                   f"has no other publisher")
+        self.released = others
 
     def _publish(self, cmd: np.ndarray, now_ns: int) -> None:
         v, w = cmd[:, 0].tolist(), cmd[:, 1].tolist()
         sec, nanosec = divmod(now_ns, 1_000_000_000)
         for i, (msg, pub) in enumerate(zip(self._cmd_msgs, self._cmd_pubs)):
+            if self.released[i]:
+                continue
             twist = msg.twist if self._stamped else msg
             if self._stamped:
                 msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
@@ -189,15 +264,6 @@ class SwarmBehaviorsNode(Node):
         if now - self._last_warning[i] >= WARN_PERIOD:
             self._last_warning[i] = now
             self.get_logger().warning(f"robot_{i}: {text}")
-
-
-def _command_id(data: str):
-    """The ``id`` of a command's JSON text if it is a short string, else None (never raises)."""
-    try:
-        value = decode(data).get("id")
-    except Exception:
-        return None
-    return value if isinstance(value, str) and len(value) <= MAX_ID_LENGTH else None
 
 
 def main(args=None) -> int:

@@ -8,7 +8,10 @@ achieved forward speed and turn rate), ``/robot_i/scan`` (sensor_msgs/LaserScan 
 other robots, :func:`swarm_sim_node.scan.cast_scan`), ``/robot_i/bumper`` (std_msgs/Bool,
 contact since the previous message), ``/robot_i/ground_color`` (std_msgs/UInt8) and
 ``/vicon/robot_i/robot_i`` (geometry_msgs/PoseStamped, frame ``world``); and
-``/clock`` after every physics step. Every stamp is the simulated clock, which counts
+``/clock`` after every physics step. Scans are cast and published only while some
+robot's scan topic has a subscriber (the lidar of 100 robots is a third of the node's
+time). Messages are published as prebuilt CDR bytes
+(:class:`~swarm_sim_node.cdr_cache.SerializedMessages`), which halves the cost of a publish. Every stamp is the simulated clock, which counts
 physics steps since the node started and never runs backwards (a reset restarts the
 episode, not the clock).
 
@@ -16,20 +19,27 @@ Subscribes ``/robot_i/cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
 ``cmd_vel_stamped``). The engine clamps commands to the robot's limits and turns a
 non-finite one into a stop; the node logs a warning naming the robot (at most one per
 robot every ``warn_period`` wall seconds). A robot whose last command is older than
-``cmd_timeout`` simulated seconds stops, like a Create 3 base.
+``cmd_timeout`` simulated seconds stops, like a Create 3 base (the boundary, in physics
+steps: :mod:`swarm_sim_node.watchdog`).
 
 Services: ``~/reset`` (std_srvs/Trigger) respawns the robots from the ``seed``
 parameter if it was changed since the last spawn, else from the next seed, in the
 arena read again from ``arena_file``; the ``seed`` parameter then holds the seed in
 use. A reset takes one physics step of clock time without physics, and the new
 state is published at once with that fresh stamp (so no stamp names two states).
-``~/pause`` and ``~/resume`` (Trigger) stop and restart the physics and the clock.
+``~/pause`` and ``~/resume`` (Trigger) stop and restart the physics and the clock. With
+``paused`` the node starts paused; while paused it republishes the clock and the
+(unchanged) sensors every second, so nodes that join meanwhile see the world they
+will start in.
 
 Parameters (``ros2_ws/config/swarm_sim.yaml``): ``robots``, ``arena_file`` ("" = the
 empty 4 m x 4 m arena), ``seed``, ``physics_dt`` (s), ``rate_factor`` (simulated seconds
 per wall second; 0 = as fast as possible; may be changed while running),
 ``publish_rate`` (Hz), ``cmd_timeout`` (s), ``cmd_vel_stamped``, ``scan_beams``,
-``scan_range_max`` (m), ``warn_period`` (s).
+``scan_range_max`` (m), ``warn_period`` (s), ``scan_walls`` (the scan also sees the
+arena's bounds and walls, as a real lidar does; default false, the reference tool's
+robots-only scan) and ``protection`` (every robot behind the real robots' hardware
+protection layer, :mod:`swarm_sim_node.protection`).
 """
 from __future__ import annotations
 
@@ -45,6 +55,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, UInt8
@@ -52,12 +63,15 @@ from std_srvs.srv import Trigger
 
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
+from swarm_sim_node.cdr_cache import Field, SerializedMessages
 from swarm_sim_node.engine import SwarmSim
+from swarm_sim_node.protection import HardwareProtection
 from swarm_sim_node.qos import publisher_events, subscription_events
 from swarm_sim_node.robot_model import V_MAX, W_MAX
 from swarm_sim_node.ros_messages import seconds_to_ns, split_ns, yaw_to_quaternion
-from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, beam_angles, cast_scan
+from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, arena_segments, beam_angles, cast_scan, cast_walls
 from swarm_sim_node.spin import run_node
+from swarm_sim_node.watchdog import CommandWatchdog
 
 NODE_NAME = "swarm_sim"
 DEFAULT_ARENA = Arena(mission="standing_still", name="empty")
@@ -77,20 +91,20 @@ class SwarmSimNode(Node):
         self.physics_dt = p["physics_dt"]
         self._dt_ns = seconds_to_ns(self.physics_dt)
         self._publish_every = max(1, round(1.0 / (p["publish_rate"] * self.physics_dt)))
-        self._cmd_timeout = p["cmd_timeout"]
         self._warn_period = p["warn_period"]
         self._beams = p["scan_beams"]
         self._range_max = p["scan_range_max"]
+        self._scan_walls = bool(p["scan_walls"])
+        self._protection = bool(p["protection"])
 
         self._arena_file = p["arena_file"]
         self._seed = p["seed"]
-        self.sim = SwarmSim(self._load_arena(self._arena_file), n_envs=1, n_robots=self.n_robots,
-                            physics_dt=self.physics_dt, seed=self._seed)
+        self.sim = self._make_sim(self._load_arena(self._arena_file), self._seed)
         self.steps = 0
         """Physics steps since the node started; the clock is ``steps * physics_dt``."""
-        self.paused = False
-        self._cmd = np.zeros((1, self.n_robots, 2))
-        self._cmd_time = np.full(self.n_robots, -math.inf)
+        self.paused = bool(p["paused"])
+        self._watchdog = CommandWatchdog(n_robots=self.n_robots, physics_dt=self.physics_dt,
+                                         timeout=p["cmd_timeout"])
         self._last_warning = np.full((self.n_robots, 2), -math.inf)
 
         self._clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, topics.SENSOR_DEPTH)
@@ -102,6 +116,7 @@ class SwarmSimNode(Node):
         self.create_service(Trigger, "~/resume", self._on_resume)
         self._timer = None
         self._start_timer(p["rate_factor"])
+        self.create_timer(1.0, self._while_paused)
         self.add_on_set_parameters_callback(self._check_parameters)
         self._publish_sensors()
         self.get_logger().info(
@@ -117,7 +132,8 @@ class SwarmSimNode(Node):
             ("robots", 3, True), ("arena_file", "", False), ("seed", 0, False), ("physics_dt", 0.1, True),
             ("rate_factor", 1.0, False), ("publish_rate", 10.0, True), ("cmd_timeout", 0.5, False),
             ("cmd_vel_stamped", False, True), ("scan_beams", SCAN_BEAMS, True),
-            ("scan_range_max", SCAN_RANGE_MAX, True), ("warn_period", 5.0, False),
+            ("scan_range_max", SCAN_RANGE_MAX, True), ("warn_period", 5.0, False), ("scan_walls", False, True),
+            ("protection", False, True), ("paused", False, True),
         ):
             values[name] = self.declare_parameter(name, default, READ_ONLY if read_only else None).value
         problems = [self._parameter_problem(name, value) for name, value in values.items()]
@@ -153,10 +169,15 @@ class SwarmSimNode(Node):
             if p.name == "rate_factor":
                 self._start_timer(float(p.value))
             elif p.name == "cmd_timeout":
-                self._cmd_timeout = float(p.value)
+                self._watchdog.timeout = float(p.value)
             elif p.name == "warn_period":
                 self._warn_period = float(p.value)
         return SetParametersResult(successful=True)
+
+    def _make_sim(self, arena: Arena, seed: int) -> SwarmSim:
+        guard = HardwareProtection(shape=(1, self.n_robots)) if self._protection else None
+        return SwarmSim(arena, n_envs=1, n_robots=self.n_robots, physics_dt=self.physics_dt, seed=seed,
+                        protection=guard)
 
     def _load_arena(self, path: str) -> Arena:
         return load_arena(path, self.n_robots) if path else DEFAULT_ARENA
@@ -172,24 +193,35 @@ class SwarmSimNode(Node):
         self._color_pubs = pubs(UInt8, topics.GROUND_COLOR)
         self._pose_pubs = pubs(PoseStamped, topics.POSE)
         angle_min, increment = beam_angles(self._beams)
-        self._odom_msgs, self._scan_msgs, self._pose_msgs = [], [], []
+        odoms, scans, poses = [], [], []
         for i in range(n):
             odom = Odometry()
             odom.header.frame_id = topics.WORLD_FRAME
             odom.child_frame_id = topics.robot_topic(topics.BASE_FRAME, i)
-            self._odom_msgs.append(odom)
+            odoms.append(odom)
             scan = LaserScan()
             scan.header.frame_id = topics.robot_topic(topics.LASER_FRAME, i)
             scan.angle_min, scan.angle_increment = angle_min, increment
             scan.angle_max = angle_min + increment * (self._beams - 1)
             scan.scan_time = self._publish_every * self.physics_dt
             scan.range_min, scan.range_max = 0.0, float(self._range_max)
-            self._scan_msgs.append(scan)
+            scan.ranges = array.array("f", bytes(4 * self._beams))
+            scans.append(scan)
             pose = PoseStamped()
             pose.header.frame_id = topics.WORLD_FRAME
-            self._pose_msgs.append(pose)
-        self._bool_msgs = (Bool(data=False), Bool(data=True))
-        self._color_msgs = tuple(UInt8(data=c) for c in range(256))
+            poses.append(pose)
+        stamp = {"sec": Field(_setter("header.stamp.sec"), "<i4"),
+                 "nanosec": Field(_setter("header.stamp.nanosec"), "<u4")}
+        def pose_fields(prefix: str) -> dict[str, Field]:
+            return {name: Field(_setter(f"{prefix}.{path}"), "<f8") for name, path in (
+                ("x", "position.x"), ("y", "position.y"), ("qz", "orientation.z"), ("qw", "orientation.w"))}
+        self._odom_data = SerializedMessages(odoms, {
+            **stamp, **pose_fields("pose.pose"),
+            "v": Field(_setter("twist.twist.linear.x"), "<f8"), "w": Field(_setter("twist.twist.angular.z"), "<f8")})
+        self._pose_data = SerializedMessages(poses, {**stamp, **pose_fields("pose")})
+        self._scan_data = SerializedMessages(scans, {**stamp, "ranges": Field(_set_ranges, "<f4", self._beams)})
+        self._bool_data = tuple(serialize_message(Bool(data=b)) for b in (False, True))
+        self._color_data = tuple(serialize_message(UInt8(data=c)) for c in range(256))
         msg_type = TwistStamped if stamped else Twist
         for i in range(n):
             self.create_subscription(msg_type, topics.robot_topic(topics.CMD_VEL, i),
@@ -216,8 +248,7 @@ class SwarmSimNode(Node):
             self._warn(i, 0, f"non-finite cmd_vel (v={v}, w={w}): robot stopped")
         elif not (0.0 <= v <= V_MAX and -W_MAX <= w <= W_MAX):
             self._warn(i, 1, f"cmd_vel (v={v:g}, w={w:g}) outside v in [0, {V_MAX}] m/s, |w| <= {W_MAX} rad/s: clamped")
-        self._cmd[0, i] = v, w
-        self._cmd_time[i] = self.steps * self.physics_dt
+        self._watchdog.receive(i, v, w, step=self.steps)
 
     def _warn(self, i: int, kind: int, text: str) -> None:
         """Log ``text`` for robot ``i`` unless a warning of the same ``kind`` was logged within ``warn_period``."""
@@ -229,12 +260,15 @@ class SwarmSimNode(Node):
     def _on_step(self) -> None:
         if self.paused:
             return
-        now = self.steps * self.physics_dt
-        fresh = (now - self._cmd_time <= self._cmd_timeout)[None, :, None]
-        self.sim.set_command(np.where(fresh, self._cmd, 0.0))
+        self.sim.set_command(self._watchdog.commands(self.steps)[None])
         self.sim.physics_step()
         self._tick_clock()
         if self.steps % self._publish_every == 0:
+            self._publish_sensors()
+
+    def _while_paused(self) -> None:
+        if self.paused:
+            self._clock_pub.publish(self._clock_msg)
             self._publish_sensors()
 
     def _tick_clock(self) -> None:
@@ -249,35 +283,34 @@ class SwarmSimNode(Node):
         """Publish every robot's odom, scan, bumper, ground colour and pose, stamped with the clock."""
         sim = self.sim
         sec, nanosec = split_ns(self.clock_ns)
-        stamp = self._stamp
-        stamp.sec, stamp.nanosec = sec, nanosec
         pos = sim.pos[0]
-        xs, ys = pos[:, 0].tolist(), pos[:, 1].tolist()
-        qz, qw = (q.tolist() for q in yaw_to_quaternion(sim.theta[0]))
-        speed = sim.speed[0].tolist()
-        turn = sim.cmd[0, :, 1].tolist()
         bumper = sim.read_bumper()[0].tolist()
         color = sim.ground_color()[0].tolist()
-        ranges = cast_scan(sim.pos, sim.theta, beams=self._beams, range_max=self._range_max)[0]
+        scans = any(pub.get_subscription_count() for pub in self._scan_pubs)
+        if scans:
+            ranges = cast_scan(sim.pos, sim.theta, beams=self._beams, range_max=self._range_max)[0]
+            if self._scan_walls:
+                ranges = np.minimum(ranges, cast_walls(sim.pos, sim.theta, arena_segments(sim.arena),
+                                                       beams=self._beams, range_max=self._range_max)[0])
+            self._scan_data.set("ranges", ranges)
+        for data in (self._odom_data, self._pose_data, self._scan_data):
+            data.set("sec", sec)
+            data.set("nanosec", nanosec)
+        qz, qw = yaw_to_quaternion(sim.theta[0])
+        for data in (self._odom_data, self._pose_data):
+            data.set("x", pos[:, 0])
+            data.set("y", pos[:, 1])
+            data.set("qz", qz)
+            data.set("qw", qw)
+        self._odom_data.set("v", sim.speed[0])
+        self._odom_data.set("w", sim.applied[0, :, 1])
         for i in range(self.n_robots):
-            odom = self._odom_msgs[i]
-            odom.header.stamp = stamp
-            pose = odom.pose.pose
-            pose.position.x, pose.position.y = xs[i], ys[i]
-            pose.orientation.z, pose.orientation.w = qz[i], qw[i]
-            odom.twist.twist.linear.x = speed[i]
-            odom.twist.twist.angular.z = turn[i]
-            self._odom_pubs[i].publish(odom)
-            scan = self._scan_msgs[i]
-            scan.header.stamp = stamp
-            scan.ranges = array.array("f", ranges[i].tobytes())
-            self._scan_pubs[i].publish(scan)
-            self._bumper_pubs[i].publish(self._bool_msgs[bumper[i]])
-            self._color_pubs[i].publish(self._color_msgs[color[i]])
-            msg = self._pose_msgs[i]
-            msg.header.stamp = stamp
-            msg.pose = pose
-            self._pose_pubs[i].publish(msg)
+            self._odom_pubs[i].publish(self._odom_data.data(i))
+            if scans:
+                self._scan_pubs[i].publish(self._scan_data.data(i))
+            self._bumper_pubs[i].publish(self._bool_data[bumper[i]])
+            self._color_pubs[i].publish(self._color_data[color[i]])
+            self._pose_pubs[i].publish(self._pose_data.data(i))
 
     # ------------------------------------------------------------ services
 
@@ -292,11 +325,10 @@ class SwarmSimNode(Node):
             response.success, response.message = False, f"reset refused, arena_file {path!r}: {exc}"
             self.get_logger().error(response.message)
             return response
-        self.sim = SwarmSim(arena, n_envs=1, n_robots=self.n_robots, physics_dt=self.physics_dt, seed=seed)
+        self.sim = self._make_sim(arena, seed)
         self._seed, self._arena_file = seed, path
         self.set_parameters([Parameter("seed", value=seed)])
-        self._cmd[...] = 0.0
-        self._cmd_time[...] = -math.inf
+        self._watchdog.clear()
         self._tick_clock()
         self._publish_sensors()
         response.success = True
@@ -314,6 +346,21 @@ class SwarmSimNode(Node):
         self.paused = False
         response.success, response.message = True, f"running from t={self.clock_ns / 1e9:.3f} s"
         return response
+
+
+def _setter(path: str):
+    """A function setting the dotted attribute ``path`` of a message to a value."""
+    *parents, leaf = path.split(".")
+
+    def set_field(msg, value) -> None:
+        for name in parents:
+            msg = getattr(msg, name)
+        setattr(msg, leaf, value)
+    return set_field
+
+
+def _set_ranges(scan: LaserScan, values) -> None:
+    scan.ranges = array.array("f", np.asarray(values, dtype=np.float32).tobytes())
 
 
 def main(args=None) -> int:
