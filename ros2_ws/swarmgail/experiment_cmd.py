@@ -14,6 +14,7 @@ a half-finished run resumes from its checkpoint. Writes ``OUT/REPORT.md`` (see
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -23,6 +24,10 @@ from swarm_sim_node.missions import MISSIONS
 def _names(text: str, allowed) -> tuple[str, ...]:
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     return tuple(allowed) if names == ("all",) else names
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,11 +69,15 @@ def run(args: argparse.Namespace) -> int:
             return 1
         print(f"wrote {write_report(spec)}")
         return 0
+    signal.signal(signal.SIGTERM, _interrupt)  # a batch system's stop ends the session as Ctrl-C does
     try:
         progress, report = run_experiment(spec, address=args.address, num_cpus=args.cpus,
                                           report=lambda line: print(line, flush=True))
     except (ExperimentConflict, RunConflict, ValueError) as exc:
         print(f"swarmgail experiment: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("swarmgail experiment: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
     print(f"wrote {report}")
     return 1 if progress.failed or progress.blocked else 0
