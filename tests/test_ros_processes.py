@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from swarm_sim_node.processes import SEGMENT_LOCK, SHM_DIR, reclaim_stale_segments
+from swarm_sim_node.processes import MIN_AGE, SEGMENT_LOCK, SHM_DIR, reclaim_stale_segments
 
 pytestmark = pytest.mark.ros
 
@@ -29,6 +29,14 @@ def segment_locks(pid: int) -> set[str]:
         if target.parent == SHM_DIR and SEGMENT_LOCK.match(target.name):
             out.add(target.name)
     return out
+
+
+def age(path: Path) -> float:
+    """Seconds since ``path`` was last modified (infinite once it is gone)."""
+    try:
+        return time.time() - path.stat().st_mtime
+    except FileNotFoundError:
+        return float("inf")
 
 
 def alive(pid: int) -> bool:
@@ -65,6 +73,8 @@ def test_the_segments_of_a_sigkilled_participant_are_reclaimed_and_a_live_ones_k
     try:
         dead.kill()
         dead.wait()
+        wait_for(lambda: all(age(SHM_DIR / n) > MIN_AGE for n in dead_locks), 30,
+                 "the dead segments to be older than a starting one")
         reclaim_stale_segments()  # another orchestrator on the machine may have reclaimed them first
         assert not any((SHM_DIR / n).exists() or (SHM_DIR / n[:-3]).exists() for n in dead_locks)
         assert live_locks and all((SHM_DIR / n).exists() and (SHM_DIR / n[:-3]).exists() for n in live_locks)
