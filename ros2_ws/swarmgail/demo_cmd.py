@@ -31,6 +31,8 @@ from swarm_sim_node.workspace import ARENA_DIR
 from swarm_bags.errors import BagError
 
 DEFAULT_RATE = 4.0
+DEMO_MAX_LATENCY = 30.0
+"""Seconds of simulated time the aggregator waits for a lagging pose/odom stream during a demo."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -77,6 +79,10 @@ def prepare(args: argparse.Namespace):
     script.validate(n_robots=args.robots, bounds=parsed.bounds)
     sim_args = argparse.Namespace(robots=args.robots, seed=args.seed, rate_factor=float(args.rate_factor))
     params = sim_cmd.parameters(sim_args, arena_path, args.mission)
+    # A recording is judged afterwards, not steered live: the aggregator waits for every stream
+    # of a tick rather than using stale values when a loaded machine delays one.
+    params["feature_aggregator"]["max_latency"] = max(float(params["feature_aggregator"].get("max_latency", 0.5)),
+                                                      DEMO_MAX_LATENCY)
     cp = float(params["feature_aggregator"].get("control_period", 1.0))
     steps = round(duration / cp)
     if steps < 1 or abs(steps * cp - duration) > 1e-6:
