@@ -1,5 +1,6 @@
 """The behaviours node releases a robot a controller drives, and takes it back when the controller leaves."""
 import json
+import signal
 import subprocess
 import sys
 
@@ -40,20 +41,26 @@ def test_behaviours_node_releases_the_robot_a_controller_drives(tmp_path):
             command.publish(String(data=json.dumps({"behavior": "random", "robots": "all"})))
             wait_until(lambda: any(v > 0 for _, v in probe.received("/robot_0/cmd_vel")), 30, "robot 0 to drive")
             ctl = subprocess.Popen([sys.executable, "-m", "swarmgail.cli", "controller", "--policy",
-                                    str(tmp_path / "policy"), "--robot", "0", "--swarm", "2", "--duration", "12",
+                                    str(tmp_path / "policy"), "--robot", "0", "--swarm", "2",
                                     "--log-dir", str(tmp_path / "ctl")], stdout=subprocess.PIPE,
                                    stderr=subprocess.STDOUT)
             behaviours_log = next(p for p in supervisor.processes if p.name == "swarm_behaviors").log_path
             wait_until(lambda: "robot_0: released" in behaviours_log.read_text(), 40, "robot 0 to be released")
             released_at = clock[-1]
             probe.clear("/robot_0/cmd_vel")
-            wait_until(lambda: clock[-1] > released_at + 3.0, 30, "3 s of simulated time")
+
+            def after_release(topic):
+                # a message the behaviours node sent just before the release may still be in flight
+                return [(t, v) for t, v in probe.received(topic) if t > released_at + 0.5]
+            # the probe discovers the controller's publisher on its own schedule: wait for its commands
+            wait_until(lambda: len(after_release("/robot_0/cmd_vel")) >= 20 and clock[-1] > released_at + 3.0,
+                       60, "20 commands on robot 0 over 3 s of simulated time after the release")
             # the controller alone publishes robot 0's commands (its policy: stand still) ...
-            # (a message the behaviours node sent just before the release may still be in flight)
-            during = [(t, v) for t, v in probe.received("/robot_0/cmd_vel") if t > released_at + 0.5]
-            assert during and all(v == 0.0 for _, v in during), during[-10:]
+            during = after_release("/robot_0/cmd_vel")
+            assert all(v == 0.0 for _, v in during), during[-10:]
             # ... while the behaviours node drives robot 1 at random
-            assert any(v > 0 for t, v in probe.received("/robot_1/cmd_vel") if t > released_at)
+            assert any(v > 0 for _, v in after_release("/robot_1/cmd_vel"))
+            ctl.send_signal(signal.SIGINT)
             out = ctl.communicate(timeout=60)[0].decode()
             assert ctl.returncode == 0, out
             wait_until(lambda: "taken back" in behaviours_log.read_text(), 30, "robot 0 to be taken back")
