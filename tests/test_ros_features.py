@@ -106,3 +106,11 @@ def test_features_on_the_topic_equal_the_in_process_core_on_the_same_seed(system
     # the episode exercised every kind of feature and the foraging reward
     assert want_f[-1, 0] > 0.2 and np.ptp(want_f[:, 1]) > 0.05 and want_f[-1, 2:18].max() >= TICKS - 1
     assert want_f[-1, 18:22].sum() > 0 and want_f[-1, 22] > 0 and want_r.sum() > 0
+
+
+def test_a_reset_takes_the_episode_start_once(system):
+    probe = system
+    assert probe.set_parameters("feature_aggregator", {"episode_start": 2.5})[0].successful
+    assert probe.call("/feature_aggregator/reset", Trigger).message.endswith("messages from 2.5 s")
+    # consumed: the next reset starts with the next complete set again
+    assert probe.call("/feature_aggregator/reset", Trigger).message.endswith("messages")

@@ -27,7 +27,11 @@ the robots' initial state (``dt = 0``). A tick waits at most ``max_latency`` sec
 node time for a lagging stream before using the values it holds.
 
 Service ``~/reset`` (std_srvs/Trigger) starts a new episode: features, reward state and
-tick schedule start over with the next complete set of messages. If the ``arena_file``
+tick schedule start over with the next complete set of messages. If the ``episode_start``
+parameter (s of stamp time) was set to a value >= 0 before the call, the new episode's
+ticks lie on ``episode_start + k * control_period`` and messages stamped earlier are
+ignored, however late they arrive (a recording that knows its episode start gets the same
+ticks on a loaded machine); the reset consumes the value (it returns to -1). If the ``arena_file``
 parameter was changed since the last (re)load, the arena is read again first (bounds of
 the coverage grid, patches of the colour lookup; the mission stays); a file that does
 not load refuses the reset and keeps the old arena.
@@ -37,8 +41,8 @@ Parameters (``ros2_ws/config/feature_aggregator.yaml``): ``robots``, ``arena_fil
 (s), ``max_latency`` (s), ``pose_topic``, ``odom_topic``, ``ground_color_topic``,
 ``ground_color_source`` (topic | arena), ``reliable`` (false: best-effort
 subscriptions, for drivers publishing sensor-data QoS), ``target_speed`` (m/s,
-controlled speed). Only ``arena_file`` may be changed while running (it takes effect
-at the next reset).
+controlled speed), ``episode_start`` (s, -1 = none; see the reset). Only ``arena_file``
+and ``episode_start`` may be changed while running (they take effect at the next reset).
 """
 from __future__ import annotations
 
@@ -50,6 +54,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float32, Float32MultiArray, MultiArrayDimension, UInt8
 from std_srvs.srv import Trigger
@@ -68,6 +73,8 @@ from swarm_sim_node.spin import run_node
 NODE_NAME = "feature_aggregator"
 COLOR_SOURCES = ("topic", "arena")
 READ_ONLY = ParameterDescriptor(read_only=True)
+RESET_PARAMETERS = ("arena_file", "episode_start")
+"""The parameters that may change while running; they take effect at the next ``~/reset``."""
 POSE, SPEED = range(2)
 """Stream kinds; stream ``kind * robots + i`` is robot i's."""
 
@@ -77,11 +84,12 @@ class FeatureAggregatorNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        p = {name: self.declare_parameter(name, default, None if name == "arena_file" else READ_ONLY).value
+        p = {name: self.declare_parameter(name, default, None if name in RESET_PARAMETERS else READ_ONLY).value
              for name, default in (
             ("robots", 3), ("arena_file", ""), ("mission", ""), ("control_period", 1.0), ("max_latency", 0.5),
             ("pose_topic", topics.POSE), ("odom_topic", topics.ODOM), ("ground_color_topic", topics.GROUND_COLOR),
-            ("ground_color_source", "topic"), ("reliable", True), ("target_speed", TARGET_SPEED))}
+            ("ground_color_source", "topic"), ("reliable", True), ("target_speed", TARGET_SPEED),
+            ("episode_start", -1.0))}
         n = p["robots"]
         if not 1 <= n <= 1000:
             raise ValueError(f"robots must be in [1, 1000], got {n}")
@@ -171,11 +179,15 @@ class FeatureAggregatorNode(Node):
                 self.get_logger().error(response.message)
                 return response
             self._arena_file = path
-        self.sampler.reset()
+        start = float(self.get_parameter("episode_start").value)
+        self.sampler.reset(start_ns=seconds_to_ns(start) if start >= 0 else None)
+        if start >= 0:
+            self.set_parameters([Parameter("episode_start", Parameter.Type.DOUBLE, -1.0)])
         self.features.reset()
         self.reward.reset()
         self._last_tick = None
-        response.success, response.message = True, "features and reward restart with the next complete set of messages"
+        response.success, response.message = True, ("features and reward restart with the next complete set of "
+                                                     "messages" + (f" from {start:g} s" if start >= 0 else ""))
         return response
 
 

@@ -16,7 +16,9 @@ silent. Times are integer nanoseconds.
 
 The first tick after construction or :meth:`StampedSampler.reset` is the latest of the
 streams' first stamps (each stream then holds a value); ticks follow every
-``period_ns``.
+``period_ns``. ``reset(start_ns=T0)`` fixes the schedule instead: messages stamped before
+``T0`` are dropped (they belong to the previous episode, however late they arrive) and
+ticks lie on ``T0 + k * period_ns``, the first one at or after the latest first stamp.
 """
 from __future__ import annotations
 
@@ -47,8 +49,10 @@ class StampedSampler:
         """Messages dropped because their stamp was older than their stream's previous one."""
         self.reset()
 
-    def reset(self) -> None:
-        """Forget every message and the tick schedule; the next tick is found as after construction."""
+    def reset(self, start_ns: int | None = None) -> None:
+        """Forget every message and the tick schedule; the next tick is found as after construction,
+        or on the grid ``start_ns + k * period_ns`` if ``start_ns`` is given (earlier messages dropped)."""
+        self.start_ns = start_ns
         self.tick_ns: int | None = None
         """The pending tick (ns), None until every stream has delivered a message."""
         self._held: list[tuple[int, Any] | None] = [None] * self.n_streams
@@ -68,6 +72,8 @@ class StampedSampler:
         if stamp_ns < self._last[stream]:
             self.out_of_order += 1
             return
+        if self.start_ns is not None and stamp_ns < self.start_ns:
+            return
         if self._last[stream] < 0:
             self._first_seen += 1
         self._last[stream] = stamp_ns
@@ -84,7 +90,10 @@ class StampedSampler:
         if tick is not None:
             self._settle(stream)
         elif self._first_seen == self.n_streams:
-            self.tick_ns = max(q[0][0] for q in self._queue)
+            first = max(q[0][0] for q in self._queue)
+            if self.start_ns is not None:
+                first = self.start_ns + -(-(first - self.start_ns) // self.period_ns) * self.period_ns
+            self.tick_ns = first
             self._advance_held()
 
     def take(self, now_ns: int | None = None) -> list[tuple[int, list[Any]]]:

@@ -78,6 +78,28 @@ def test_reset_restarts_the_schedule_with_the_next_messages():
     assert sampler.take() == [(7 * S + 3, ["y"])]
 
 
+def test_reset_with_an_episode_start_drops_late_messages_of_the_previous_episode():
+    sampler = StampedSampler(n_streams=2, period_ns=S, latency_ns=0)
+    sampler.reset(start_ns=5 * S + 1)
+    sampler.add(0, 5 * S, "late a")  # stamped before the start: from the previous episode
+    sampler.add(1, 5 * S, "late b")
+    assert sampler.tick_ns is None and sampler.take(now_ns=100 * S) == []
+    sampler.add(0, 5 * S + 1, "a0")
+    sampler.add(1, 5 * S + 1, "b0")
+    assert sampler.take() == [(5 * S + 1, ["a0", "b0"])]
+
+
+def test_reset_with_an_episode_start_keeps_ticks_on_its_grid():
+    sampler = StampedSampler(n_streams=2, period_ns=S, latency_ns=0)
+    sampler.reset(start_ns=S)
+    sampler.add(0, S, "a0")
+    sampler.add(1, S + S // 2, "b0")  # b missed the start: the first tick is the next one on the grid
+    assert sampler.tick_ns == 2 * S
+    sampler.add(0, 2 * S, "a1")
+    sampler.add(1, 2 * S, "b1")
+    assert sampler.take() == [(2 * S, ["a1", "b1"])]
+
+
 def test_bad_arguments_are_refused():
     with pytest.raises(ValueError, match="period_ns"):
         StampedSampler(n_streams=1, period_ns=0, latency_ns=0)

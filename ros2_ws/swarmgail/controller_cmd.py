@@ -23,7 +23,8 @@ import time
 from pathlib import Path
 
 from swarmgail.node_params import write_params_file
-from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers
+from swarmgail.orchestrator import (NodeSpec, Supervisor, describe_exit, install_stop_handlers,
+                                    restore_handlers, watch)
 from swarmgail.ros_env import apply_ros_defaults, describe
 
 MODULE = "turtlebot_controller.node"
@@ -113,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
         supervisor.start()
         print(f"swarmgail controller: policy {args.policy}, robots {robots} of {swarm}, {args.control_rate:g} Hz, "
               f"protection {'off' if args.no_protection else 'on'}; {describe(env)}; logs in {log_dir}", flush=True)
-        failed = _watch(supervisor, executor, board, args, stop_request)
+        failed = watch(supervisor, executor, stop_request, prog="swarmgail controller", status_line=board.line,
+                       status_period=args.status_period, duration=args.duration)
     finally:
         codes = supervisor.stop() if supervisor is not None else {}
         restore_handlers(previous)
@@ -127,30 +129,6 @@ def run(args: argparse.Namespace) -> int:
             shutil.rmtree(log_dir, ignore_errors=True)
         return 0
     return 1
-
-
-def _watch(supervisor, executor, board, args, stop_request):
-    """Spin until a stop request, the duration, or a controller exit (returned)."""
-    interactive = sys.stdout.isatty()
-    start = next_status = time.monotonic()
-    while not stop_request:
-        executor.spin_once(timeout_sec=0.05)
-        dead = supervisor.exited()
-        if dead is not None:
-            print(("\n" if interactive else "") + f"swarmgail controller: {dead.name} exited "
-                  f"({describe_exit(dead.poll())}); stopping the others\n--- {dead.log_path}:\n{dead.log_tail()}",
-                  file=sys.stderr)
-            return dead
-        now = time.monotonic()
-        if now >= next_status:
-            next_status = now + args.status_period
-            print(("\r\033[K" if interactive else "") + "swarmgail controller: " + board.line(),
-                  end="" if interactive else "\n", flush=True)
-        if args.duration is not None and now - start >= args.duration:
-            break
-    if interactive:
-        print()
-    return None
 
 
 def make_watcher():

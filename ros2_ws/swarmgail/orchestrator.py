@@ -143,3 +143,41 @@ def restore_handlers(previous: Mapping[int, object]) -> None:
     for sig, handler in previous.items():
         signal.signal(sig, handler)
 
+
+
+def watch(supervisor: Supervisor, executor, stop_request: Sequence[int], *, prog: str, status_line,
+          status_period: float, duration: float | None = None, check=None) -> NodeProcess | None:
+    """Spin ``executor`` and print ``status_line()`` every ``status_period`` s until a stop request,
+    ``duration`` wall seconds, or a child's exit.
+
+    Returns the child that exited (its exit and log tail already printed), else None. ``check()`` runs
+    on every turn and may raise to end the watch (a verb's own fault, e.g. a busy domain).
+    """
+    interactive = sys.stdout.isatty()
+    start = next_status = time.monotonic()
+    try:
+        while not stop_request:
+            executor.spin_once(timeout_sec=0.05)
+            if check is not None:
+                check(time.monotonic() - start)
+            dead = supervisor.exited()
+            if dead is not None:
+                if interactive:
+                    print()
+                print(f"{prog}: node {dead.name} (pid {dead.pid}) exited unexpectedly "
+                      f"({describe_exit(dead.poll())}); stopping the others", file=sys.stderr)
+                tail = dead.log_tail()
+                if tail:
+                    print(f"--- last lines of {dead.log_path}:\n{tail}", file=sys.stderr)
+                return dead
+            now = time.monotonic()
+            if now >= next_status:
+                next_status = now + status_period
+                print(("\r\033[K" if interactive else "") + f"{prog}: " + status_line(),
+                      end="" if interactive else "\n", flush=True)
+            if duration is not None and now - start >= duration:
+                break
+        return None
+    finally:
+        if interactive:
+            print()

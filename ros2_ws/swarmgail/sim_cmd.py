@@ -25,12 +25,12 @@ import shutil
 import socket
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from swarm_sim_node.workspace import ARENA_DIR, BAG_DIR, CONFIG_DIR, MISSION_DIR
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
-from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers
+from swarmgail.orchestrator import (NodeSpec, Supervisor, describe_exit, install_stop_handlers,
+                                    restore_handlers, watch)
 from swarmgail.ros_env import EXPORTED, apply_ros_defaults, describe
 
 NODES = (
@@ -210,47 +210,28 @@ def _watch(supervisor: Supervisor, args: argparse.Namespace, mission: str, arena
                       control_period=float(params["feature_aggregator"].get("control_period", 1.0)),
                       physics_dt=float(params["swarm_sim"].get("physics_dt", 0.1)), seed=args.seed, clock="sim",
                       source="sim", duration=None)
-    interactive = sys.stdout.isatty()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
         status = SimStatus(session=session)
         executor = SingleThreadedExecutor()
         executor.add_node(status)
-        start = next_status = time.monotonic()
-        warned = False
-        while not stop_request:
-            executor.spin_once(timeout_sec=0.05)
-            conflict = None if warned else status.domain_conflict(elapsed=time.monotonic() - start,
-                                                                   rate_factor=args.rate_factor)
-            if conflict is not None:
-                seen, newcomer = conflict
-                domain = os.environ.get("ROS_DOMAIN_ID", "0")
-                if newcomer:
-                    raise DomainTaken(f"{seen} is already running in ROS_DOMAIN_ID={domain}; its clock and robot "
-                                      f"topics would mix with this one's. Stop it, or start this one in another "
-                                      f"domain: ROS_DOMAIN_ID=<0-101> swarmgail sim ...")
-                print(("\n" if interactive else "") + f"swarmgail sim: warning: {seen} joined "
-                      f"ROS_DOMAIN_ID={domain} (a newer swarmgail sim stops itself)", file=sys.stderr, flush=True)
-                warned = True
-            dead = supervisor.exited()
-            if dead is not None:
-                if interactive:
-                    print()
-                print(f"swarmgail sim: node {dead.name} (pid {dead.pid}) exited unexpectedly "
-                      f"({describe_exit(dead.poll())}); stopping the others", file=sys.stderr)
-                tail = dead.log_tail()
-                if tail:
-                    print(f"--- last lines of {dead.log_path}:\n{tail}", file=sys.stderr)
-                return dead
-            now = time.monotonic()
-            if now >= next_status:
-                next_status = now + args.status_period
-                print(("\r\033[K" if interactive else "") + "swarmgail sim: " + status.line(),
-                      end="" if interactive else "\n", flush=True)
-            if args.duration is not None and now - start >= args.duration:
-                break
-        if interactive:
-            print()
-        return None
+        warned = []
+
+        def check_domain(elapsed: float) -> None:
+            conflict = None if warned else status.domain_conflict(elapsed=elapsed, rate_factor=args.rate_factor)
+            if conflict is None:
+                return
+            seen, newcomer = conflict
+            domain = os.environ.get("ROS_DOMAIN_ID", "0")
+            if newcomer:
+                raise DomainTaken(f"{seen} is already running in ROS_DOMAIN_ID={domain}; its clock and robot "
+                                  f"topics would mix with this one's. Stop it, or start this one in another "
+                                  f"domain: ROS_DOMAIN_ID=<0-101> swarmgail sim ...")
+            print(("\n" if sys.stdout.isatty() else "") + f"swarmgail sim: warning: {seen} joined "
+                  f"ROS_DOMAIN_ID={domain} (a newer swarmgail sim stops itself)", file=sys.stderr, flush=True)
+            warned.append(seen)
+
+        return watch(supervisor, executor, stop_request, prog="swarmgail sim", status_line=status.line,
+                     status_period=args.status_period, duration=args.duration, check=check_domain)
     finally:
         rclpy.try_shutdown()

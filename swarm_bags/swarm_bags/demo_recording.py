@@ -12,8 +12,8 @@ Timeline, in simulated time, so that the recording is the script's episode:
 1. The nodes come up; robots stand still at their spawn (seed ``--seed``) while the
    behaviours node says Stop. The recorder subscribes to every topic.
 2. The simulator is paused at clock ``c``; the behaviours node is reset (Stop,
-   re-seeded) and so is the aggregator, whose first tick is then the next sensor
-   set. The episode starts at ``t0 = c + physics_dt`` (the spawn state: the step
+   re-seeded) and so is the aggregator, with its first tick fixed at ``t0`` (messages
+   of the old episode that arrive late are ignored). The episode starts at ``t0 = c + physics_dt`` (the spawn state: the step
    from ``c`` holds the zero command); the session (with ``episode_start = t0`` and
    the script) is handed to the recorder, whose first message it becomes.
 3. An event at script time ``t`` is sent while the simulator is paused at
@@ -153,8 +153,11 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
         wait(player.call("pause"), "pausing the simulator")
         settle()
         wait(player.call("reset_behaviors"), "resetting the behaviours")
-        wait(player.call("reset_features"), "resetting the feature aggregator")
         t0 = player.clock_ns + dt_ns
+        for result in wait(player.set_episode_start(t0), "setting the aggregator's episode start").results:
+            if not result.successful:
+                raise DemoError(f"setting the aggregator's episode start: {result.reason}")
+        wait(player.call("reset_features"), "resetting the feature aggregator")
         session = Session(mission=mission, arena=arena, n_robots=n_robots, control_period=cp,
                           physics_dt=dt, seed=seed, clock="sim", source="demo", duration=duration,
                           extra={EPISODE_START_KEY: t0 * 1e-9, "script": script.to_dict(),

@@ -3,8 +3,8 @@
 It follows the simulated clock (``/clock``), publishes events on ``/swarm/command`` and
 ``/swarm/beacons``, collects the behaviours node's answers on
 ``/swarm/command_status``, and calls the simulator's ``~/pause``, ``~/resume`` and
-``rate_factor`` parameter and the behaviours' and aggregator's ``~/reset``
-(std_srvs/Trigger). The timeline logic lives in :mod:`swarmgail.demo_cmd`.
+``rate_factor`` parameter, the aggregator's ``episode_start`` parameter, and the
+behaviours' and aggregator's ``~/reset`` (std_srvs/Trigger). The timeline logic lives in :mod:`swarmgail.demo_cmd`.
 """
 from __future__ import annotations
 
@@ -50,6 +50,7 @@ class ScriptPlayer(Node):
             "reset_features": self.create_client(Trigger, f"/{aggregator}/reset"),
         }
         self._sim_params = AsyncParameterClient(self, sim)
+        self._aggregator_params = AsyncParameterClient(self, aggregator)
 
     def _on_clock(self, msg: Clock) -> None:
         self.clock_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
@@ -67,7 +68,8 @@ class ScriptPlayer(Node):
     def ready(self) -> bool:
         """Clock received, every service up, the behaviours node acting, and listeners on both event topics."""
         return (self.clock_ns is not None and all(c.service_is_ready() for c in self.triggers.values())
-                and self._sim_params.services_are_ready() and self.cmd_vel_count > 0
+                and self._sim_params.services_are_ready() and self._aggregator_params.services_are_ready()
+                and self.cmd_vel_count > 0
                 and all(p.get_subscription_count() > 0 for p in self._event_pubs.values()))
 
     def call(self, name: str):
@@ -77,6 +79,12 @@ class ScriptPlayer(Node):
     def set_rate_factor(self, value: float):
         """Set the simulator's ``rate_factor`` (simulated s per wall s); returns the future."""
         return self._sim_params.set_parameters([Parameter("rate_factor", Parameter.Type.DOUBLE, float(value))])
+
+    def set_episode_start(self, start_ns: int):
+        """Fix the aggregator's next episode to start at ``start_ns`` of stamp time (its ``episode_start``
+        parameter, consumed by its next ``~/reset``); returns the future."""
+        return self._aggregator_params.set_parameters(
+            [Parameter("episode_start", Parameter.Type.DOUBLE, start_ns * 1e-9)])
 
     def send(self, event: ScriptEvent) -> None:
         """Publish one script event on its topic."""
