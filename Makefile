@@ -48,10 +48,10 @@ $(IFACE_STAMP): $(STAMP) requirements-interfaces.txt $(IFACE_SRC)
 	touch $@
 
 test: $(STAMP) browser $(IFACE_STAMP)
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -m "not slow" -n 2 --dist loadfile
 
 test-all: $(STAMP) browser $(IFACE_STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # VMAS, the simulator baseline, gets its own venv: it pulls the old `gym`, which breaks `imitation`.
 BENCH_VENV  := build/bench-venv

@@ -12,8 +12,19 @@ from pathlib import Path
 _ROOT = str(Path(__file__).resolve().parent)
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _ROOT]
 
+
+def _domain_id() -> int:
+    """This test process's domain id: the given ROS_DOMAIN_ID, else a random one per run; a
+    pytest-xdist worker adds its index to the one it inherits from the controlling process, so
+    the workers of one run never share a domain."""
+    given = os.environ.get("ROS_DOMAIN_ID")
+    base = int(given) if given else random.Random(os.getpid()).randint(1, 101)
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+    return (base - 1 + worker) % 101 + 1
+
+
 # Tests that start nodes must not see other runs: own domain id, localhost-only discovery.
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(1, 100)))
+os.environ["ROS_DOMAIN_ID"] = str(_domain_id())
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
