@@ -53,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from gail_trainer.experiment.engine import ExperimentConflict
     from gail_trainer.experiment.grid import VARIANTS, ExperimentSpec
     from gail_trainer.experiment.report import write_report
+    from gail_trainer.experiment.engine import EngineStartError
     from gail_trainer.run_files import RunConflict
 
     try:
@@ -73,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         progress, report = run_experiment(spec, address=args.address, num_cpus=args.cpus,
                                           report=lambda line: print(line, flush=True))
-    except (ExperimentConflict, RunConflict, ValueError) as exc:
+    except (ExperimentConflict, RunConflict, ValueError, EngineStartError) as exc:
         print(f"swarmgail experiment: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

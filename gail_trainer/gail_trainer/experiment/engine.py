@@ -139,9 +139,26 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> bool:
     address = address or os.environ.get("RAY_ADDRESS") or None
     if address:
         ray.init(address=address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+        return True
+    for attempt in range(1, LOCAL_START_ATTEMPTS + 1):
+        try:
+            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+            return True
+        except Exception as exc:  # Ray raises a bare Exception when its raylet misses its 30 s start window
+            ray.shutdown()
+            if attempt == LOCAL_START_ATTEMPTS:
+                raise EngineStartError(f"the local Ray did not start in {attempt} attempts ({exc}); the machine "
+                                       f"may be overloaded (load average {os.getloadavg()[0]:.1f} on "
+                                       f"{os.cpu_count()} cores): rerun when it is less busy") from exc
     return True
+
+
+LOCAL_START_ATTEMPTS = 3
+"""Tries to start the local Ray: on a loaded machine its raylet can miss Ray's fixed 30 s window."""
+
+
+class EngineStartError(RuntimeError):
+    """Ray could not be started or joined."""
 
 
 def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None, num_cpus: int | None = None,
