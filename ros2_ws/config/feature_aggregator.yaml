@@ -12,3 +12,6 @@ feature_aggregator:
     ground_color_source: arena
     reliable: true
     target_speed: 0.1        # m/s, the controlled_speed mission's target
+    # s of stamp time: the next ~/reset puts its ticks on episode_start + k * control_period and
+    # ignores older messages (set by `swarmgail demo`; consumed by the reset); -1 = none
+    episode_start: -1.0
