@@ -67,7 +67,7 @@ from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.qos import subscription_events
-from swarm_sim_node.ros_messages import seconds_to_ns, stamp_to_ns
+from swarm_sim_node.ros_messages import odometry_speed_of, pose_stamped_of, seconds_to_ns
 from swarm_sim_node.spin import run_node
 
 NODE_NAME = "feature_aggregator"
@@ -115,15 +115,13 @@ class FeatureAggregatorNode(Node):
 
         qos = QoSProfile(depth=topics.INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE if p["reliable"]
                          else ReliabilityPolicy.BEST_EFFORT)
-        for i in range(n):
+        for i in range(n):  # raw: the few fields needed are read from the CDR bytes (ros_messages)
             self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
-                                     lambda m, s=POSE * n + i: self._add(s, m.header.stamp,
-                                                                         (m.pose.position.x, m.pose.position.y)), qos,
+                                     lambda data, s=POSE * n + i: self._add_pose(s, data), qos, raw=True,
                                      event_callbacks=subscription_events(i))
             self.create_subscription(Odometry, topics.robot_topic(p["odom_topic"], i),
-                                     lambda m, s=SPEED * n + i: self._add(s, m.header.stamp,
-                                                                          m.twist.twist.linear.x), qos,
-                                     event_callbacks=subscription_events(i))
+                                     lambda data, s=SPEED * n + i: self._add(s, *odometry_speed_of(data)), qos,
+                                     raw=True, event_callbacks=subscription_events(i))
         if self._color_lookup is None:
             for i in range(n):
                 self.create_subscription(UInt8, topics.robot_topic(p["ground_color_topic"], i),
@@ -146,8 +144,12 @@ class FeatureAggregatorNode(Node):
         self.reward = MissionReward(mission=self.mission, n_envs=1, n_robots=n, target_speed=self._target_speed)
         self._color_lookup = SwarmSim(arena, n_envs=1, n_robots=1) if self._lookup_colors else None
 
-    def _add(self, stream: int, stamp, value) -> None:
-        self.sampler.add(stream, stamp_to_ns(stamp.sec, stamp.nanosec), value)
+    def _add_pose(self, stream: int, data: bytes) -> None:
+        stamp_ns, x, y = pose_stamped_of(data)[:3]
+        self._add(stream, stamp_ns, (x, y))
+
+    def _add(self, stream: int, stamp_ns: int, value) -> None:
+        self.sampler.add(stream, stamp_ns, value)
         if self.sampler.complete:
             for tick_ns, values in self.sampler.take():
                 self._publish(tick_ns, values)

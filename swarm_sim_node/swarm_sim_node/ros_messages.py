@@ -92,3 +92,45 @@ def pose_stamped_of(data: bytes) -> tuple[int, float, float, float, float, float
     msg = deserialize_message(data, PoseStamped)
     p, q = msg.pose.position, msg.pose.orientation
     return (stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+
+
+_U32 = struct.Struct("<I")
+_F64 = struct.Struct("<d")
+_ODOM_TWIST_FROM_POSE = (7 + 36) * 8
+"""Bytes from an Odometry's pose (7 doubles) past its 36 covariances to ``twist.twist.linear.x``."""
+
+
+def odometry_speed_from_cdr(data: bytes) -> tuple[int, float] | None:
+    """``(stamp ns, twist.twist.linear.x in m/s)`` of a serialised nav_msgs/Odometry, or None.
+
+    Reads the CDR bytes of a ``raw=True`` subscription directly, like
+    :func:`pose_stamped_from_cdr`: header stamp and frame_id, child_frame_id (4-aligned),
+    then pose and its covariance (8-aligned doubles), then the twist. None for any other
+    encoding or a short buffer.
+    """
+    if len(data) < 16 or data[:2] != CDR_LE:
+        return None
+    sec, nanosec, length = _HEADER.unpack_from(data, 4)
+    offset = 16 + length
+    offset += (-(offset - 4)) % 4
+    if len(data) < offset + 4:
+        return None
+    offset += 4 + _U32.unpack_from(data, offset)[0]
+    offset += (-(offset - 4)) % 8
+    offset += _ODOM_TWIST_FROM_POSE
+    if len(data) < offset + 8:
+        return None
+    return sec * NS_PER_S + nanosec, _F64.unpack_from(data, offset)[0]
+
+
+def odometry_speed_of(data: bytes) -> tuple[int, float]:
+    """``(stamp ns, twist.twist.linear.x)`` of a serialised nav_msgs/Odometry in any encoding:
+    :func:`odometry_speed_from_cdr`, deserialising only what it cannot read."""
+    out = odometry_speed_from_cdr(data)
+    if out is not None:
+        return out
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    msg = deserialize_message(data, Odometry)
+    return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec), msg.twist.twist.linear.x

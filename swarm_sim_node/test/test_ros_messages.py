@@ -1,9 +1,10 @@
-"""Reading serialised PoseStamped bytes directly, against rclpy's own serialiser."""
+"""Reading serialised PoseStamped and Odometry bytes directly, against rclpy's own serialiser."""
 import pytest
 from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
-from swarm_sim_node.ros_messages import pose_stamped_from_cdr
+from swarm_sim_node.ros_messages import odometry_speed_from_cdr, odometry_speed_of, pose_stamped_from_cdr
 
 
 @pytest.mark.parametrize("frame_id", ["", "w", "world", "odom12", "robot_17/base_link"])
@@ -22,3 +23,20 @@ def test_other_encodings_and_short_buffers_give_none():
     data = serialize_message(PoseStamped())
     assert pose_stamped_from_cdr(data[:20]) is None
     assert pose_stamped_from_cdr(b"\x00\x00" + data[2:]) is None  # big-endian CDR
+
+
+@pytest.mark.parametrize("frame_id", ["", "w", "odom", "robot_17/odom"])
+@pytest.mark.parametrize("child", ["", "b", "base_link", "robot_3/base_link"])
+def test_odometry_bytes_decode_to_the_stamp_and_speed(frame_id, child):
+    msg = Odometry()
+    msg.header.frame_id, msg.child_frame_id = frame_id, child
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 42, 100_000_000
+    msg.pose.pose.position.x = 9.0
+    msg.pose.covariance = [float(k) for k in range(36)]
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = 0.2875, -3.0, 1.5
+    msg.twist.covariance = [-1.0] * 36
+    data = serialize_message(msg)
+    assert odometry_speed_from_cdr(data) == (42_100_000_000, 0.2875)
+    assert odometry_speed_from_cdr(data[:60]) is None
+    assert odometry_speed_from_cdr(b"\x00\x00" + data[2:]) is None
+    assert odometry_speed_of(data) == (42_100_000_000, 0.2875)
