@@ -68,6 +68,7 @@ from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.qos import COMMAND_QOS, publisher_events, subscription_events, take_queued
+from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
 from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw
 from swarm_sim_node.spin import run_node
 
@@ -126,13 +127,21 @@ class SwarmBehaviorsNode(Node):
         msg_type = TwistStamped if self._stamped else Twist
         self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10,
                                                 event_callbacks=publisher_events(i)) for i in range(n)]
-        self._cmd_msgs = [msg_type() for _ in range(n)]
+        templates = [msg_type() for _ in range(n)]
         self._cmd_topics = [topics.robot_topic(p["cmd_vel_topic"], i) for i in range(n)]
         self.released = np.zeros(n, dtype=bool)
         """Robots whose cmd_vel another node publishes: this node sends them nothing."""
         if self._stamped:
-            for i, m in enumerate(self._cmd_msgs):
+            for i, m in enumerate(templates):
                 m.header.frame_id = topics.robot_topic(topics.BASE_FRAME, i)
+        twist = "twist." if self._stamped else ""
+        fields = {"v": Field(attribute_setter(twist + "linear.x"), "<f8"),
+                  "w": Field(attribute_setter(twist + "angular.z"), "<f8")}
+        if self._stamped:
+            fields |= {"sec": Field(attribute_setter("header.stamp.sec"), "<i4"),
+                       "nanosec": Field(attribute_setter("header.stamp.nanosec"), "<u4")}
+        self._cmd_data = SerializedMessages(templates, fields)
+        """Every robot's serialized command, rewritten in place each tick (a publish of ready bytes)."""
         self._state_pub = self.create_publisher(String, topics.BEHAVIOR_STATE, STATE_QOS)
         self._state_period_ns = int(p["state_period"] * 1e9)
         self._state_key = None
@@ -251,16 +260,16 @@ class SwarmBehaviorsNode(Node):
         self.released = others
 
     def _publish(self, cmd: np.ndarray, now_ns: int) -> None:
-        v, w = cmd[:, 0].tolist(), cmd[:, 1].tolist()
-        sec, nanosec = divmod(now_ns, 1_000_000_000)
-        for i, (msg, pub) in enumerate(zip(self._cmd_msgs, self._cmd_pubs)):
-            if self.released[i]:
-                continue
-            twist = msg.twist if self._stamped else msg
-            if self._stamped:
-                msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-            twist.linear.x, twist.angular.z = v[i], w[i]
-            pub.publish(msg)
+        data = self._cmd_data
+        data.set("v", cmd[:, 0])
+        data.set("w", cmd[:, 1])
+        if self._stamped:
+            sec, nanosec = divmod(now_ns, 1_000_000_000)
+            data.set("sec", sec)
+            data.set("nanosec", nanosec)
+        for i, pub in enumerate(self._cmd_pubs):
+            if not self.released[i]:
+                pub.publish(data.data(i))
 
     def _warn(self, i: int, text: str) -> None:
         now = time.monotonic()

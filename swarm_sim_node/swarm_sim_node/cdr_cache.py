@@ -21,6 +21,17 @@ from rclpy.serialization import serialize_message
 Setter = Callable[[Any, Any], None]
 
 
+def attribute_setter(path: str) -> Setter:
+    """A function setting the dotted attribute ``path`` (e.g. ``"twist.linear.x"``) of a message to a value."""
+    *parents, leaf = path.split(".")
+
+    def set_field(msg, value) -> None:
+        for name in parents:
+            msg = getattr(msg, name)
+        setattr(msg, leaf, value)
+    return set_field
+
+
 @dataclass(frozen=True)
 class Field:
     """A numeric field: how to set it on a message, its CDR dtype and element count."""

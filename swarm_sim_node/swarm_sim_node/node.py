@@ -63,7 +63,7 @@ from std_srvs.srv import Trigger
 
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
-from swarm_sim_node.cdr_cache import Field, SerializedMessages
+from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.protection import HardwareProtection
 from swarm_sim_node.qos import publisher_events, subscription_events
@@ -210,14 +210,14 @@ class SwarmSimNode(Node):
             pose = PoseStamped()
             pose.header.frame_id = topics.WORLD_FRAME
             poses.append(pose)
-        stamp = {"sec": Field(_setter("header.stamp.sec"), "<i4"),
-                 "nanosec": Field(_setter("header.stamp.nanosec"), "<u4")}
+        stamp = {"sec": Field(attribute_setter("header.stamp.sec"), "<i4"),
+                 "nanosec": Field(attribute_setter("header.stamp.nanosec"), "<u4")}
         def pose_fields(prefix: str) -> dict[str, Field]:
-            return {name: Field(_setter(f"{prefix}.{path}"), "<f8") for name, path in (
+            return {name: Field(attribute_setter(f"{prefix}.{path}"), "<f8") for name, path in (
                 ("x", "position.x"), ("y", "position.y"), ("qz", "orientation.z"), ("qw", "orientation.w"))}
         self._odom_data = SerializedMessages(odoms, {
             **stamp, **pose_fields("pose.pose"),
-            "v": Field(_setter("twist.twist.linear.x"), "<f8"), "w": Field(_setter("twist.twist.angular.z"), "<f8")})
+            "v": Field(attribute_setter("twist.twist.linear.x"), "<f8"), "w": Field(attribute_setter("twist.twist.angular.z"), "<f8")})
         self._pose_data = SerializedMessages(poses, {**stamp, **pose_fields("pose")})
         self._scan_data = SerializedMessages(scans, {**stamp, "ranges": Field(_set_ranges, "<f4", self._beams)})
         self._bool_data = tuple(serialize_message(Bool(data=b)) for b in (False, True))
@@ -346,17 +346,6 @@ class SwarmSimNode(Node):
         self.paused = False
         response.success, response.message = True, f"running from t={self.clock_ns / 1e9:.3f} s"
         return response
-
-
-def _setter(path: str):
-    """A function setting the dotted attribute ``path`` of a message to a value."""
-    *parents, leaf = path.split(".")
-
-    def set_field(msg, value) -> None:
-        for name in parents:
-            msg = getattr(msg, name)
-        setattr(msg, leaf, value)
-    return set_field
 
 
 def _set_ranges(scan: LaserScan, values) -> None:

@@ -7,8 +7,8 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import LaserScan
 
-from swarm_sim_node.cdr_cache import Field, SerializedMessages
-from swarm_sim_node.node import _set_ranges, _setter
+from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
+from swarm_sim_node.node import _set_ranges
 
 
 def odometry(i: int) -> Odometry:
@@ -18,8 +18,8 @@ def odometry(i: int) -> Odometry:
     return m
 
 
-FIELDS = {"sec": Field(_setter("header.stamp.sec"), "<i4"), "nanosec": Field(_setter("header.stamp.nanosec"), "<u4"),
-          "x": Field(_setter("pose.pose.position.x"), "<f8"), "w": Field(_setter("twist.twist.angular.z"), "<f8")}
+FIELDS = {"sec": Field(attribute_setter("header.stamp.sec"), "<i4"), "nanosec": Field(attribute_setter("header.stamp.nanosec"), "<u4"),
+          "x": Field(attribute_setter("pose.pose.position.x"), "<f8"), "w": Field(attribute_setter("twist.twist.angular.z"), "<f8")}
 
 
 def test_rewritten_fields_serialize_exactly_as_rclpy_does():
@@ -59,3 +59,27 @@ def test_array_field_of_a_scan():
 def test_a_field_that_cannot_be_located_is_refused():
     with pytest.raises(ValueError, match="'x'"):
         SerializedMessages([odometry(0)], {"x": Field(lambda m, v: None, "<f8")})
+
+
+@pytest.mark.parametrize("stamped", [False, True])
+def test_cmd_vel_twists_plain_and_stamped(stamped):
+    from geometry_msgs.msg import Twist, TwistStamped
+
+    msgs = [TwistStamped() if stamped else Twist() for _ in range(3)]
+    prefix = "twist." if stamped else ""
+    fields = {"v": Field(attribute_setter(prefix + "linear.x"), "<f8"),
+              "w": Field(attribute_setter(prefix + "angular.z"), "<f8")}
+    if stamped:
+        msgs[2].header.frame_id = "robot_2/base_link"
+        fields["sec"] = Field(attribute_setter("header.stamp.sec"), "<i4")
+    data = SerializedMessages(msgs, fields)
+    data.set("v", [0.1, 0.0, 0.31])
+    data.set("w", np.array([-1.9, 0.5, 0.0]))
+    if stamped:
+        data.set("sec", 17)
+    for i, (v, w) in enumerate([(0.1, -1.9), (0.0, 0.5), (0.31, 0.0)]):
+        got = deserialize_message(data.data(i), TwistStamped if stamped else Twist)
+        twist = got.twist if stamped else got
+        assert (twist.linear.x, twist.angular.z, twist.linear.y, twist.angular.x) == (v, w, 0.0, 0.0)
+        if stamped:
+            assert got.header.stamp.sec == 17 and got.header.frame_id == ("robot_2/base_link" if i == 2 else "")
