@@ -110,7 +110,8 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
                     raise DemoError(f"recorder: {recorder.error}")
                 if time.monotonic() > deadline:
                     raise DemoError(f"timed out after {timeout:g} s {what}")
-                executor.spin_once(timeout_sec=0.005)
+                executor.spin_once(timeout_sec=0.0)
+                recorder.drain(timeout=0.005)
 
         def wait(future, what: str):
             spin_until(future.done, what)

@@ -1,7 +1,13 @@
 """The recorder: a thin rclpy shell that writes the interface topics into a :class:`BagWriter`.
 
 Messages are taken as raw CDR bytes (``raw=True`` subscriptions, no deserialise /
-serialise round trip) and written as received. Like ``ros2 bag record`` the node
+serialise round trip) and written as received. The recorded topics' subscriptions belong
+to a second node, :attr:`BagRecorder.tap`, that no executor spins: :meth:`BagRecorder.drain`
+waits on them and takes every queued message in one pass, since rclpy's executor spends
+several times the cost of recording a message on handling it (wait set, task, callback
+group: at 100 robots more than half a core). Spin loops call ``executor.spin_once`` for
+the recorder's own timers and session subscription and ``drain`` for the data
+(:func:`spin_recorder`). Like ``ros2 bag record`` the node
 subscribes to a topic once a publisher for it is discovered, with a QoS that
 matches every publisher (best effort if any publisher is best effort, transient
 local if all are, so latched topics are replayed to it), and stores the publishers'
@@ -42,6 +48,8 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
@@ -49,7 +57,6 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
 from swarm_sim_node.domain import ClockWatch, describe_owner, session_owner
-from swarm_sim_node.qos import subscription_events
 from swarm_sim_node.ros_messages import header_stamp_from_cdr
 
 from . import topics as T
@@ -174,6 +181,8 @@ class BagRecorder(Node):
         self._start_ns: int | None = None
         self._wall_deadline = time.monotonic() + session_timeout
         self._clock_deadline: float | None = None
+        self.tap = Node(f"{self.get_name()}_tap", context=self.context)
+        """Holds the recorded topics' subscriptions; read by :meth:`drain`, never by an executor."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(discovery_period, self._discover, clock=steady)
         self._flush_timer = self.create_timer(min(0.1, flush_period / 2), self._tick, clock=steady)
@@ -250,10 +259,7 @@ class BagRecorder(Node):
                 continue
             if self.writer is not None:
                 self._add_topic(topic)
-            robot = (T.parse_robot_topic(topic) or (0, ""))[0]
-            self._subscribed[topic] = self.create_subscription(
-                cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, raw=True,
-                event_callbacks=subscription_events(robot))
+            self._subscribed[topic] = self.tap.create_subscription(cls, topic, _unused_callback, qos, raw=True)
 
     def _add_topic(self, topic: str) -> None:
         msgtype, profiles = self._topic_info[topic]
@@ -278,6 +284,38 @@ class BagRecorder(Node):
         return [t for t in self._wanted if t not in self._subscribed and t not in self.skipped]
 
     # ------------------------------------------------------------ messages
+
+    def drain(self, timeout: float = 0.0) -> int:
+        """Wait up to ``timeout`` s for messages on the recorded topics, then take and record every
+        queued one, topic by topic in arrival order; returns how many. Raises rclpy's
+        ``ExternalShutdownException`` once the context is shut down (a signal), as ``spin_once`` does."""
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        subs = list(self._subscribed.items())
+        if not subs:
+            if timeout > 0:
+                time.sleep(timeout)
+            return 0
+        with self.context.handle:
+            wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
+            wait_set.clear_entities()
+            for _, sub in subs:
+                wait_set.add_subscription(sub.handle)
+            wait_set.wait(int(timeout * 1e9))
+            ready = wait_set.get_ready_entities("subscription")
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        n = 0
+        for topic, sub in subs:
+            if sub.handle.pointer in ready:
+                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    self._on_message(topic, *taken)
+                    n += 1
+        return n
+
+    def destroy_node(self) -> None:
+        self.tap.destroy_node()
+        super().destroy_node()
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
         received = int(info["received_timestamp"])
@@ -436,6 +474,10 @@ class BagRecorder(Node):
         return self.writer.close()
 
 
+def _unused_callback(data, info) -> None:
+    """The tap's subscriptions are read by :meth:`BagRecorder.drain`; an executor never calls this."""
+
+
 class ProgressTicker:
     """Calls ``report(text())`` at most once every ``period`` wall seconds (never without ``report``)."""
 
@@ -461,7 +503,7 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
     """
     import signal
 
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
 
     own = executor is None
     executor = executor or SingleThreadedExecutor(context=recorder.context)
@@ -471,13 +513,18 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
     ticker = ProgressTicker(progress, progress_period)
     try:
         while not recorder.finished:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.0)
+            recorder.drain(timeout=0.02)
             ticker.tick(recorder.progress)
         end = time.monotonic() + grace
         while recorder.started and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.0)
+            recorder.drain(timeout=0.02)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if recorder.context.ok():
+            raise  # otherwise a signal shut the context down between drain and spin_once
     finally:
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:

@@ -71,6 +71,8 @@ SERVICE_TIMEOUT = 10.0
 """Wall seconds to wait for a service of the simulator nodes."""
 RECORD_GRACE = 0.3
 """Wall seconds the recorder keeps taking messages in flight after a stop request."""
+RECORD_DRAIN_PERIOD = 0.02
+"""Wall seconds between the recorder's takes of its topics' queued messages (:meth:`BagRecorder.drain`)."""
 STATUS_LOG = 20
 """Command-status answers repeated to a page that connects."""
 
@@ -322,6 +324,7 @@ class SwarmUiNode(Node):
         self.recorder = BagRecorder(out=out, session=self._recording_session(), context=self.context,
                                     node_name="swarm_ui_recorder")
         self.executor.add_node(self.recorder)
+        self._drain_timer = self.create_timer(RECORD_DRAIN_PERIOD, lambda: self.recorder and self.recorder.drain())
         self._recording = {"name": message["name"], "path": str(out), "state": "starting"}
         return f"recording into {out}", {"path": str(out)}
 
@@ -363,7 +366,9 @@ class SwarmUiNode(Node):
         self._recording = None
         if recorder is None:
             return None
+        self.destroy_timer(self._drain_timer)
         try:
+            recorder.drain()
             return recorder.close()
         finally:
             self.executor.remove_node(recorder)
