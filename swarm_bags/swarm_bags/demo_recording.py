@@ -68,6 +68,7 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
     from rclpy.signals import SignalHandlerOptions
 
     from swarm_sim_node.arena import parse_arena
+    from swarm_sim_node.tap import spin_once_with_tap
     from . import topics as T
     from .info import bag_info
     from .rollout import rollout_script
@@ -110,8 +111,7 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
                     raise DemoError(f"recorder: {recorder.error}")
                 if time.monotonic() > deadline:
                     raise DemoError(f"timed out after {timeout:g} s {what}")
-                executor.spin_once(timeout_sec=0.0)
-                recorder.drain(timeout=0.005)
+                spin_once_with_tap(executor, recorder.tap, 0.005)
 
         def wait(future, what: str):
             spin_until(future.done, what)

@@ -2,10 +2,9 @@
 
 Messages are taken as raw CDR bytes (``raw=True`` subscriptions, no deserialise /
 serialise round trip) and written as received. The recorded topics' subscriptions belong
-to a second node, :attr:`BagRecorder.tap`, that no executor spins: :meth:`BagRecorder.drain`
-waits on them and takes every queued message in one pass, since rclpy's executor spends
-several times the cost of recording a message on handling it (wait set, task, callback
-group: at 100 robots more than half a core). Spin loops call ``executor.spin_once`` for
+to a :class:`~swarm_sim_node.tap.Tap` (:attr:`BagRecorder.tap`) that no executor spins:
+:meth:`BagRecorder.drain` waits on them and takes every queued message in one pass, since
+rclpy's executor spends several times the cost of recording a message on handling it. Spin loops call ``executor.spin_once`` for
 the recorder's own timers and session subscription and ``drain`` for the data
 (:func:`spin_recorder`). Like ``ros2 bag record`` the node
 subscribes to a topic once a publisher for it is discovered, with a QoS that
@@ -48,7 +47,6 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -58,6 +56,7 @@ from std_msgs.msg import String
 
 from swarm_sim_node.domain import ClockWatch, describe_owner, session_owner
 from swarm_sim_node.ros_messages import header_stamp_from_cdr
+from swarm_sim_node.tap import Tap, spin_once_with_tap
 
 from . import topics as T
 from .errors import BagError
@@ -181,7 +180,7 @@ class BagRecorder(Node):
         self._start_ns: int | None = None
         self._wall_deadline = time.monotonic() + session_timeout
         self._clock_deadline: float | None = None
-        self.tap = Node(f"{self.get_name()}_tap", context=self.context)
+        self.tap = Tap(self)
         """Holds the recorded topics' subscriptions; read by :meth:`drain`, never by an executor."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(discovery_period, self._discover, clock=steady)
@@ -259,7 +258,8 @@ class BagRecorder(Node):
                 continue
             if self.writer is not None:
                 self._add_topic(topic)
-            self._subscribed[topic] = self.tap.create_subscription(cls, topic, _unused_callback, qos, raw=True)
+            self._subscribed[topic] = self.tap.subscribe(
+                cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, with_info=True)
 
     def _add_topic(self, topic: str) -> None:
         msgtype, profiles = self._topic_info[topic]
@@ -286,35 +286,12 @@ class BagRecorder(Node):
     # ------------------------------------------------------------ messages
 
     def drain(self, timeout: float = 0.0) -> int:
-        """Wait up to ``timeout`` s for messages on the recorded topics, then take and record every
-        queued one, topic by topic in arrival order; returns how many. Raises rclpy's
-        ``ExternalShutdownException`` once the context is shut down (a signal), as ``spin_once`` does."""
-        if not self.context.ok():
-            raise ExternalShutdownException()
-        subs = list(self._subscribed.items())
-        if not subs:
-            if timeout > 0:
-                time.sleep(timeout)
-            return 0
-        with self.context.handle:
-            wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
-            wait_set.clear_entities()
-            for _, sub in subs:
-                wait_set.add_subscription(sub.handle)
-            wait_set.wait(int(timeout * 1e9))
-            ready = wait_set.get_ready_entities("subscription")
-        if not self.context.ok():
-            raise ExternalShutdownException()
-        n = 0
-        for topic, sub in subs:
-            if sub.handle.pointer in ready:
-                while (taken := sub.handle.take_message(sub.msg_type, True)) is not None:
-                    self._on_message(topic, *taken)
-                    n += 1
-        return n
+        """Wait up to ``timeout`` s for messages on the recorded topics and record every queued one
+        (:meth:`swarm_sim_node.tap.Tap.drain`); returns how many."""
+        return self.tap.drain(timeout)
 
     def destroy_node(self) -> None:
-        self.tap.destroy_node()
+        self.tap.destroy()
         super().destroy_node()
 
     def _on_message(self, topic: str, data: bytes, info: dict) -> None:
@@ -474,10 +451,6 @@ class BagRecorder(Node):
         return self.writer.close()
 
 
-def _unused_callback(data, info) -> None:
-    """The tap's subscriptions are read by :meth:`BagRecorder.drain`; an executor never calls this."""
-
-
 class ProgressTicker:
     """Calls ``report(text())`` at most once every ``period`` wall seconds (never without ``report``)."""
 
@@ -503,7 +476,7 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
     """
     import signal
 
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     own = executor is None
     executor = executor or SingleThreadedExecutor(context=recorder.context)
@@ -513,13 +486,11 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
     ticker = ProgressTicker(progress, progress_period)
     try:
         while not recorder.finished:
-            executor.spin_once(timeout_sec=0.0)
-            recorder.drain(timeout=0.02)
+            spin_once_with_tap(executor, recorder.tap)
             ticker.tick(recorder.progress)
         end = time.monotonic() + grace
         while recorder.started and time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.0)
-            recorder.drain(timeout=0.02)
+            spin_once_with_tap(executor, recorder.tap)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:

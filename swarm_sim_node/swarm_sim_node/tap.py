@@ -1,0 +1,108 @@
+"""Raw subscriptions read in batches, outside the executor: for a node that takes many topics.
+
+rclpy's executor handles one message per callback and spends several times the cost of
+a small callback on doing so (it rebuilds its wait set over every entity, makes a task,
+checks the callback group). A node with a subscription per robot receives, at 100
+robots and 10 Hz, thousands of messages a second, and that overhead alone then costs
+more than half a core (profiled with py-spy: 80 % of the recorder's time at 100 robots;
+the recorder with a tap used 0.49 instead of 0.61 cores. The aggregator, behaviours and UI
+nodes, with 100-200 subscriptions and timers to serve, showed no measurable gain and
+keep the executor). A :class:`Tap` holds such subscriptions on a second node of the same
+context that no executor spins; :meth:`Tap.drain` waits on them once and takes every
+queued message of every ready one, calling its callback with the raw CDR bytes.
+
+The owner's spin loop alternates ``executor.spin_once(timeout_sec=0)`` (its timers,
+services and other subscriptions) with ``tap.drain(timeout)``: :func:`spin_once_with_tap`.
+Each topic's messages keep their order; one thread runs everything, so a callback never
+runs concurrently with another. Tap subscriptions have no QoS event callbacks.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+
+class Tap:
+    """Raw subscriptions of ``owner``'s context, taken in batches by :meth:`drain`.
+
+    Args:
+        owner: the node the subscriptions serve (the tap node is named ``<owner>_tap``).
+    """
+
+    def __init__(self, owner: Node):
+        self.context = owner.context
+        self.node = Node(f"{owner.get_name()}_tap", context=self.context)
+        self._subs: list[tuple[Any, Callable, bool]] = []
+
+    def subscribe(self, msg_type, topic: str, callback: Callable, qos: QoSProfile | int, *,
+                  with_info: bool = False):
+        """Subscribe to ``topic``; ``callback(data)`` (or ``callback(data, info)``) gets each message's
+        CDR bytes (and rmw's message info dict). Returns the rclpy Subscription."""
+        sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
+        self._subs.append((sub, callback, with_info))
+        return sub
+
+    def unsubscribe(self, sub) -> None:
+        self._subs = [s for s in self._subs if s[0] is not sub]
+        self.node.destroy_subscription(sub)
+
+    def drain(self, timeout: float = 0.0) -> int:
+        """Wait up to ``timeout`` s for a message on any subscription, then take every queued message
+        of the ready ones; returns how many. Raises ``ExternalShutdownException`` once the context
+        is shut down, as ``spin_once`` does."""
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        subs = self._subs
+        if not subs:
+            if timeout > 0:
+                time.sleep(timeout)
+            return 0
+        with self.context.handle:
+            wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
+            wait_set.clear_entities()
+            for sub, _, _ in subs:
+                wait_set.add_subscription(sub.handle)
+            wait_set.wait(int(timeout * 1e9))
+            ready = wait_set.get_ready_entities("subscription")
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        n = 0
+        for sub, callback, with_info in subs:
+            if sub.handle.pointer in ready:
+                handle, msg_type = sub.handle, sub.msg_type
+                while (taken := handle.take_message(msg_type, True)) is not None:
+                    if with_info:
+                        callback(*taken)
+                    else:
+                        callback(taken[0])
+                    n += 1
+        return n
+
+    def destroy(self) -> None:
+        self._subs = []
+        self.node.destroy_node()
+
+
+def _never_called(data) -> None:
+    """Tap subscriptions are read by :meth:`Tap.drain`; no executor spins the tap node."""
+
+
+TAP_WAIT = 0.01
+"""Longest wait (s) of a spin loop in :meth:`Tap.drain` before it looks at the executor's entities
+again: the delay a timer or service of a tapped node can see."""
+
+
+def spin_once_with_tap(executor, tap: Tap | None, timeout: float = TAP_WAIT) -> None:
+    """One turn of a spin loop: the executor's ready callbacks without waiting, then the tap's
+    messages (waiting up to ``timeout`` s); ``executor.spin_once(timeout)`` when there is no tap."""
+    if tap is None:
+        executor.spin_once(timeout_sec=timeout)
+        return
+    executor.spin_once(timeout_sec=0.0)
+    tap.drain(timeout)

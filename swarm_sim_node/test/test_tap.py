@@ -1,0 +1,48 @@
+"""A Tap takes every queued message of its subscriptions in order, with or without message info."""
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import UInt32
+
+from swarm_sim_node.tap import Tap
+
+pytestmark = pytest.mark.ros
+QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def test_a_drain_takes_every_queued_message_in_order_and_stops_at_shutdown():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        owner = Node("tap_owner", context=context)
+        tap = Tap(owner)
+        got, infos = {"a": [], "b": []}, []
+        tap.subscribe(UInt32, "/tap_test/a", lambda data: got["a"].append(deserialize_message(data, UInt32).data), QOS)
+        tap.subscribe(UInt32, "/tap_test/b", lambda data, info: (got["b"].append(deserialize_message(data, UInt32).data),
+                                                                  infos.append(info)), QOS, with_info=True)
+        pubs = {k: owner.create_publisher(UInt32, f"/tap_test/{k}", QOS) for k in got}
+        deadline = time.monotonic() + 30
+        while not all(p.get_subscription_count() for p in pubs.values()):
+            assert time.monotonic() < deadline, "the tap's subscriptions did not match"
+            time.sleep(0.01)
+        for k in range(200):
+            pubs["a"].publish(UInt32(data=k))
+            pubs["b"].publish(UInt32(data=1000 + k))
+        while len(got["a"]) < 200 or len(got["b"]) < 200:
+            assert time.monotonic() < deadline, {k: len(v) for k, v in got.items()}
+            tap.drain(0.05)
+        assert got == {"a": list(range(200)), "b": list(range(1000, 1200))}
+        assert all(info["received_timestamp"] > 0 for info in infos)
+        assert tap.drain(0.0) == 0
+        rclpy.shutdown(context=context)
+        with pytest.raises(ExternalShutdownException):
+            tap.drain(0.0)
+        tap.destroy()
+        owner.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
