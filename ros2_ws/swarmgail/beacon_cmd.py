@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     clear_parser = sub.add_parser("clear", help="remove every beacon", description="remove every beacon")
     for p in (set_parser, clear_parser):
         p.add_argument("--id", default=None, help="tag of the set, echoed in the status (default: generated)")
-        p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (default 5)")
+        p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node, per phase: discovery, then the answer (default 10)")
         p.add_argument("--dry-run", action="store_true", help="print the message and the ros2 command; send nothing")
 
 

@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="target in metres (required for come and leave), e.g. --target -1.2,0.5")
     parser.add_argument("--max-speed", type=float, default=None, help="cap on the linear speed, m/s (0, 0.31]")
     parser.add_argument("--id", default=None, help="tag echoed in the status (default: generated)")
-    parser.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for the node (default 5)")
+    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node, per phase: discovery, then the answer (default 10)")
     parser.add_argument("--dry-run", action="store_true", help="print the message and the ros2 command; send nothing")
 
 

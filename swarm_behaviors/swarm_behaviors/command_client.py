@@ -39,7 +39,7 @@ class Reply:
         return f"rejected: {self.status.get('reason', '(no reason given)')}"
 
 
-def send(topic: str, data: str, *, kind: str, command_id: str | None, timeout: float = 5.0) -> Reply:
+def send(topic: str, data: str, *, kind: str, command_id: str | None, timeout: float = 10.0) -> Reply:
     """Publish ``data`` on ``topic`` and return the behaviours node's reply (waits up to ``timeout`` s per phase)."""
     import rclpy
     from rclpy.node import Node
