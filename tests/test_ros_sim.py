@@ -4,6 +4,7 @@ One simulator process (4 robots, foraging arena, 4x real time) serves every test
 module; the test process talks to it through a probe node, as any other node would.
 """
 import math
+import re
 import time
 
 import numpy as np
@@ -65,6 +66,17 @@ def latest_clock(probe) -> float:
     return probe.received("/clock")[-1] / 1e9
 
 
+RESET_AT = re.compile(r"respawned with seed \d+ in arena .* at t=([\d.]+) s")
+
+
+def reset_time_of(text: str, default: float | None = None) -> float:
+    """The simulated time (s) of the last reset a reset reply or the simulator's log names:
+    messages stamped before it belong to the old episode, however late they arrive."""
+    times = RESET_AT.findall(text)
+    assert times or default is not None, text
+    return float(times[-1]) if times else default
+
+
 def test_scan_beams_hit_the_other_robots_as_ray_casting_from_the_poses(sim):
     probe, _ = sim
     poses = [dict(probe.received(f"/vicon/robot_{i}/robot_{i}")) for i in range(ROBOTS)]
@@ -87,7 +99,7 @@ def test_reset_respawns_from_the_seed_parameter_then_from_the_next_seed(sim):
     assert probe.set_parameters("swarm_sim", {"seed": 11})[0].successful
     reply = probe.call("/swarm_sim/reset", Trigger)
     assert reply.success and "seed 11" in reply.message
-    reset_time = latest_clock(probe)
+    reset_time = reset_time_of(reply.message)  # the probe's own /clock may lag behind the reset
     want = SwarmSim(load_arena(arena_path("foraging")), n_envs=1, n_robots=ROBOTS, seed=11)
     wait_until(lambda: probe.received("/vicon/robot_0/robot_0")[-1][0] / 1e9 > reset_time + 0.5, 10, "new poses")
     for i in range(ROBOTS):
@@ -129,7 +141,9 @@ def test_non_finite_and_over_limit_cmd_vel_never_move_a_robot_beyond_its_limits(
     last_sent = latest_clock(probe)
     wait_until(lambda: probe.received("/robot_0/odom")[-1][0] / 1e9 > last_sent + 2 * CMD_TIMEOUT, 60,
                "odometry from after the last command's timeout")
-    odom = probe.received("/robot_0/odom")
+    # odometry of the episode before the previous test's reset can still arrive after the clear
+    reset = reset_time_of((supervisor.log_dir / "swarm_sim.log").read_text(), default=0.0)
+    odom = [o for o in probe.received("/robot_0/odom") if o[0] / 1e9 >= reset]
     assert len(odom) > 20
     speeds = np.array([o[1][2] for o in odom])
     turns = np.array([o[1][3] for o in odom])
