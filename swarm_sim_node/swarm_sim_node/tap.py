@@ -48,10 +48,6 @@ class Tap:
         self._subs.append((sub, callback, with_info))
         return sub
 
-    def unsubscribe(self, sub) -> None:
-        self._subs = [s for s in self._subs if s[0] is not sub]
-        self.node.destroy_subscription(sub)
-
     def drain(self, timeout: float = 0.0) -> int:
         """Wait up to ``timeout`` s for a message on any subscription, then take every queued message
         of the ready ones; returns how many. Raises ``ExternalShutdownException`` once the context
@@ -98,11 +94,8 @@ TAP_WAIT = 0.01
 again: the delay a timer or service of a tapped node can see."""
 
 
-def spin_once_with_tap(executor, tap: Tap | None, timeout: float = TAP_WAIT) -> None:
+def spin_once_with_tap(executor, tap: Tap, timeout: float = TAP_WAIT) -> None:
     """One turn of a spin loop: the executor's ready callbacks without waiting, then the tap's
-    messages (waiting up to ``timeout`` s); ``executor.spin_once(timeout)`` when there is no tap."""
-    if tap is None:
-        executor.spin_once(timeout_sec=timeout)
-        return
+    messages (waiting up to ``timeout`` s)."""
     executor.spin_once(timeout_sec=0.0)
     tap.drain(timeout)
