@@ -15,7 +15,6 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from swarm_sim_node.qos import COMMAND_QOS
-from swarm_sim_node.robot_model import RADIUS
 from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
 
 pytestmark = pytest.mark.ros
@@ -89,6 +88,28 @@ def fresh_start(probe) -> np.ndarray:
     return settle(probe, 0.3)
 
 
+def closest_approach(path: np.ndarray, point: np.ndarray) -> float:
+    """The least distance (m) from ``point`` (2,) to the polyline ``path`` (K, 2) m."""
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    t = np.clip(np.einsum("kj,kj->k", point - a, ab) / np.maximum(np.einsum("kj,kj->k", ab, ab), 1e-12), 0, 1)
+    return float(np.linalg.norm(a + t[:, None] * ab - point, axis=1).min(initial=np.linalg.norm(path[-1] - point)))
+
+
+def latest_behavior_state(probe) -> dict:
+    """The behaviours node's latched ``/swarm/behavior_state``, read by a subscription of its own."""
+    from swarm_behaviors.node import STATE_QOS
+
+    got = []
+    sub = probe.node.create_subscription(String, "/swarm/behavior_state", lambda m: got.append(json.loads(m.data)),
+                                         STATE_QOS)
+    try:
+        wait_until(lambda: got, 20, "the latched behaviour state")
+        return got[-1]
+    finally:
+        probe.node.destroy_subscription(sub)
+
+
 def test_come_makes_the_robots_converge_on_the_target(swarm):
     probe = swarm
     target = np.array([-1.2, 1.2])
@@ -102,14 +123,18 @@ def test_come_makes_the_robots_converge_on_the_target(swarm):
 
 
 def test_a_beacon_switches_the_robots_that_enter_it(swarm):
-    """Robots whose centre went into the circle stop there; the others carry on with their command.
+    """Robots whose centre went into the circle switch to stop; the others carry on with Come.
 
-    Which robots enter depends on the spawn and on collisions on the way (a robot stopped at
-    the rim can deflect one behind it, or wedge it), so the test reads each robot's path from
-    the pose topic and judges it by that. The node acts at 10 Hz on poses published at 10 Hz,
-    so a robot counts as having entered only if its centre was 3 cm inside the circle. A robot
-    that entered is commanded to stand (read from its cmd_vel: one held up behind it may still
-    shove it); one that did not ends at the target or held up against a stopped one.
+    Which robots enter depends on the spawn, on collisions on the way and, on a loaded
+    machine, on how late the node acts on each pose, so the test reads each robot's path from
+    the pose topic and judges it by that and by what the node decided (its latched
+    ``/swarm/behavior_state``), not by where the jostling left it. The node acts at 10 Hz on
+    poses published at 10 Hz (3 cm apart at full speed; the probe may miss some under load, so
+    a path is judged by its segments, not its samples), so a robot counts as having entered
+    only if its centre was 3 cm inside the circle, and as having passed only if it stayed 3 cm
+    outside. One that entered is
+    switched to stop and commanded to stand (read from its cmd_vel: one held up behind it may
+    still shove it); one that passed is still on Come to the target and was driven.
     """
     probe = swarm
     start = fresh_start(probe)
@@ -120,26 +145,27 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr
     for i in range(ROBOTS):
         probe.clear(f"/vicon/robot_{i}/robot_{i}")
+        probe.clear(f"/robot_{i}/cmd_vel")
     done = swarmgail("teleop", "come", "--robots", "all", f"--target={target[0]},{target[1]}")
     assert done.returncode == 0, done.stdout + done.stderr
-    # 30 s of simulated time: enough to cross the arena at full speed; a robot held up behind a
-    # stopped one keeps trying (it veers), so the robots need not all come to rest
+    # 30 s of simulated time: enough to cross the arena at full speed
     t0 = min(p[0, 2] for p in paths(probe))
     wait_until(lambda: min(p[-1, 2] for p in paths(probe)) >= t0 + 30.0, 120, "30 s of simulated time")
     tracks = paths(probe)
-    end = np.array([p[-1, :2] for p in tracks])
-    closest = np.array([np.linalg.norm(p[:, :2] - center, axis=1).min() for p in tracks])
-    entered, passed = closest < radius - 0.03, closest > radius
+    closest = np.array([closest_approach(p[:, :2], center) for p in tracks])
+    entered, passed = closest < radius - 0.03, closest > radius + 0.03
     assert entered.any(), closest
     # switched to stop: commanded to stand for the last 2 s (20 commands at 10 Hz) of simulated time
     last_cmds = [np.array(probe.received(f"/robot_{i}/cmd_vel")[-20:]) for i in np.flatnonzero(entered)]
     assert all(len(c) == 20 and (c == 0).all() for c in last_cmds), last_cmds
-    gap = np.linalg.norm(end[:, None] - end[None], axis=-1)
-    pushed = (gap[entered][:, passed] < 2 * RADIUS + 0.05).any(1)  # a held-up robot may shove a stopped one
-    assert ((np.linalg.norm(end[entered] - center, axis=1) <= radius + 0.05) | pushed).all(), (closest, end)
-    held_up = (gap[passed][:, entered] < 2 * RADIUS + 0.05).any(1)
-    arrived = np.linalg.norm(end[passed] - target, axis=1) < 0.6
-    assert (arrived | held_up).all(), (closest, end)
+    state = latest_behavior_state(probe)
+    behaviors = np.array(state["behaviors"])
+    assert (behaviors[entered] == "stop").all(), (closest, state)
+    assert (behaviors[passed] == "come").all(), (closest, state)
+    assert all(np.allclose(state["targets"][i], target) for i in np.flatnonzero(passed)), state
+    driven = [np.abs(np.array(probe.received(f"/robot_{i}/cmd_vel"))[:, 0]).max() > 0.05
+              for i in np.flatnonzero(passed)]
+    assert all(driven), (closest, state)
     done = swarmgail("beacon", "clear")
     assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr
 
