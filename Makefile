@@ -71,9 +71,10 @@ $(BENCH_STAMP): benchmarks/vmas-requirements.txt Makefile
 bench: $(STAMP) $(BENCH_STAMP) browser
 	BENCH_VENV_PYTHON=$(CURDIR)/$(BENCH_PY) $(PY) benchmarks/run.py
 
-# The fault-injection figures of issue 10 alone (also part of `make bench`), merged into build/bench.json.
+# The fault-injection figures of issue 10 alone (also part of `make bench`), merged into build/bench.json:
+# command bursts, busy domain, orphans and /dev/shm (faults), kill-and-resume (faults_resume), 100 robots (faults_load).
 faults: $(STAMP)
-	$(PY) benchmarks/run.py --only faults
+	$(PY) benchmarks/run.py --only faults faults_resume faults_load
 
 clean:
 	rm -rf .venv build

@@ -1,7 +1,8 @@
 """Fault injection: the reliability figures of issue 10, measured on the real nodes over real DDS.
 
-Run by ``make bench`` (module ``faults`` of :mod:`run`) or alone, ``make faults``
-(``benchmarks/run.py --only faults``). Each item of issue 10 is one function returning its
+Run by ``make bench`` (module ``faults`` of :mod:`run`) or, with items 4 (:mod:`faults_resume`)
+and 7 (:mod:`faults_load`), by ``make faults`` (``benchmarks/run.py --only faults faults_resume
+faults_load``). Each item of issue 10 is one function returning its
 records (:data:`ITEMS`, in the order they run); add an item by adding a function there.
 Records follow the harness's schema (README.md); ``params["item"]`` is the issue item and
 ``params["goal"]`` the value the system must reach. Figures are counts, not times:

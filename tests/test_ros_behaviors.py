@@ -10,7 +10,7 @@ import sys
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped, Twist
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped, Twist
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -23,15 +23,18 @@ DESIGN_EXAMPLE = '{"behavior": "come", "robots": [0, 2], "target": [1.0, -0.5]}'
 """The command of DESIGN.md's ``ros2 topic pub --once`` example, verbatim."""
 
 
-@pytest.fixture(scope="module")
-def swarm(tmp_path_factory):
+@pytest.fixture(scope="module", params=["", "/swarm/poses"], ids=["pose-topics", "pose-array"])
+def swarm(request, tmp_path_factory):
+    """The behaviours node reading every robot's pose topic (as on real robots), or the simulator's one
+    PoseArray of all (as ``swarmgail sim`` runs it)."""
     log_dir = tmp_path_factory.mktemp("behaviors")
     common = {"robots": ROBOTS, "arena_file": arena_path("foraging"), "seed": 5}
     params = {"swarm_sim": {**common, "rate_factor": 4.0},
-              "swarm_behaviors": {**common, "use_sim_time": True}}
+              "swarm_behaviors": {**common, "use_sim_time": True, "pose_array_topic": request.param}}
     with running_nodes([SIM, BEHAVIORS], params, log_dir) as supervisor:
         probe = Probe()
         probe.behaviors_log = supervisor.processes[1].log_path
+        probe.pose_array_topic = request.param
         try:
             for i in range(ROBOTS):
                 probe.record(f"/vicon/robot_{i}/robot_{i}", PoseStamped,
@@ -168,6 +171,30 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     assert all(driven), (closest, state)
     done = swarmgail("beacon", "clear")
     assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr
+
+
+def test_a_pose_array_of_the_wrong_size_or_with_a_non_finite_pose_is_ignored_with_a_warning(swarm):
+    probe = swarm
+    if not probe.pose_array_topic:
+        pytest.skip("the node reads the per-robot pose topics")
+    fresh_start(probe)
+    poses = probe.publisher(probe.pose_array_topic, PoseArray, qos=100)
+    short = PoseArray(poses=[Pose(), Pose()])
+    bad = PoseArray(poses=[Pose() for _ in range(ROBOTS)])
+    bad.poses[1].position.x = float("nan")
+    poses.publish(short)
+    poses.publish(bad)
+    log = probe.behaviors_log
+    wait_until(lambda: "ignoring a pose array of 2 poses (robots: 3)" in log.read_text(errors="replace")
+               and "robot_1: ignoring a pose with a non-finite position" in log.read_text(errors="replace"), 20,
+               "the warnings")
+    assert "Traceback" not in log.read_text(errors="replace")
+    target = np.array([-1.0, 0.5])
+    start = positions(probe)
+    done = swarmgail("teleop", "come", "--robots", "all", f"--target={target[0]},{target[1]}")
+    assert done.returncode == 0, done.stdout + done.stderr
+    wait_until(lambda: (np.linalg.norm(positions(probe) - target, axis=1)
+                        < np.linalg.norm(start - target, axis=1) - 0.3).all(), 30, "the robots to approach the target")
 
 
 def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_works(swarm):

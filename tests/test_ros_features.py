@@ -7,7 +7,8 @@ The test makes that state sequence known: with the simulator paused it resets th
 aggregator, respawns the robots from a seed and gives every robot a constant command
 (the watchdog is disabled for the module), then resumes. The same seed and commands in
 an in-process :class:`SwarmSim` with :class:`SwarmFeatures` and :class:`MissionReward`
-must give bit-identical features (as float32, the wire type) and rewards.
+must give bit-identical features (as float32, the wire type) and rewards, whether the
+aggregator reads the per-robot pose topics or the simulator's ``/swarm/poses`` array.
 """
 import numpy as np
 import pytest
@@ -31,13 +32,14 @@ COMMANDS = np.array([[0.25, -0.43], [0.3, 0.21], [0.3, -0.53]])
 """Constant (v, w) per robot: arcs over several coverage cells, one of them over the black source twice."""
 
 
-@pytest.fixture(scope="module")
-def system(tmp_path_factory):
+@pytest.fixture(scope="module", params=["", "/swarm/poses"], ids=["pose-topics", "pose-array"])
+def system(request, tmp_path_factory):
+    """The aggregator reading every robot's pose topic, or the simulator's one PoseArray of all."""
     log_dir = tmp_path_factory.mktemp("features")
     common = {"robots": ROBOTS, "arena_file": arena_path(MISSION)}
     params = {"swarm_sim": {**common, "rate_factor": 4.0, "cmd_timeout": 1e6},
               "feature_aggregator": {**common, "mission": MISSION, "use_sim_time": True,
-                                     "ground_color_source": "arena"}}
+                                     "ground_color_source": "arena", "pose_array_topic": request.param}}
     with running_nodes([SIM, AGGREGATOR], params, log_dir):
         probe = Probe()
         try:

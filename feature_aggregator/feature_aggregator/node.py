@@ -3,7 +3,9 @@
 Run: ``python -m feature_aggregator.node --ros-args -p robots:=3 -p arena_file:=... -p use_sim_time:=true``.
 
 Subscribes, per robot i: the pose (``pose_topic``, geometry_msgs/PoseStamped, default
-``/vicon/robot_{i}/robot_{i}``, published by the simulator or the Vicon bridge), the
+``/vicon/robot_{i}/robot_{i}``, published by the simulator or the Vicon bridge; with
+``pose_array_topic`` set, e.g. to the simulator's ``/swarm/poses``, every robot's pose from
+that one geometry_msgs/PoseArray instead), the
 odometry (``odom_topic``, nav_msgs/Odometry, default ``/robot_{i}/odom``), whose
 ``twist.linear.x`` is the robot's speed (the simulator's achieved speed, a Create 3's
 wheel odometry; chosen over differentiating poses because it is the speed the
@@ -41,7 +43,8 @@ Parameters (``ros2_ws/config/feature_aggregator.yaml``): ``robots``, ``arena_fil
 (s), ``max_latency`` (s), ``pose_topic``, ``odom_topic``, ``ground_color_topic``,
 ``ground_color_source`` (topic | arena), ``reliable`` (false: best-effort
 subscriptions, for drivers publishing sensor-data QoS), ``target_speed`` (m/s,
-controlled speed), ``episode_start`` (s, -1 = none; see the reset). Only ``arena_file``
+controlled speed), ``episode_start`` (s, -1 = none; see the reset), ``pose_array_topic``
+("" = the per-robot ``pose_topic``s). Only ``arena_file``
 and ``episode_start`` may be changed while running (they take effect at the next reset).
 """
 from __future__ import annotations
@@ -50,7 +53,7 @@ import array
 import sys
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -67,7 +70,7 @@ from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.qos import subscription_events
-from swarm_sim_node.ros_messages import odometry_speed_of, pose_stamped_of, seconds_to_ns
+from swarm_sim_node.ros_messages import odometry_speed_of, pose_array_of, pose_stamped_of, seconds_to_ns
 from swarm_sim_node.spin import run_node
 
 NODE_NAME = "feature_aggregator"
@@ -89,7 +92,7 @@ class FeatureAggregatorNode(Node):
             ("robots", 3), ("arena_file", ""), ("mission", ""), ("control_period", 1.0), ("max_latency", 0.5),
             ("pose_topic", topics.POSE), ("odom_topic", topics.ODOM), ("ground_color_topic", topics.GROUND_COLOR),
             ("ground_color_source", "topic"), ("reliable", True), ("target_speed", TARGET_SPEED),
-            ("episode_start", -1.0))}
+            ("episode_start", -1.0), ("pose_array_topic", ""))}
         n = p["robots"]
         if not 1 <= n <= 1000:
             raise ValueError(f"robots must be in [1, 1000], got {n}")
@@ -115,10 +118,13 @@ class FeatureAggregatorNode(Node):
 
         qos = QoSProfile(depth=topics.INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE if p["reliable"]
                          else ReliabilityPolicy.BEST_EFFORT)
+        if p["pose_array_topic"]:
+            self.create_subscription(PoseArray, p["pose_array_topic"], self._add_pose_array, qos, raw=True)
         for i in range(n):  # raw: the few fields needed are read from the CDR bytes (ros_messages)
-            self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
-                                     lambda data, s=POSE * n + i: self._add_pose(s, data), qos, raw=True,
-                                     event_callbacks=subscription_events(i))
+            if not p["pose_array_topic"]:
+                self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
+                                         lambda data, s=POSE * n + i: self._add_pose(s, data), qos, raw=True,
+                                         event_callbacks=subscription_events(i))
             self.create_subscription(Odometry, topics.robot_topic(p["odom_topic"], i),
                                      lambda data, s=SPEED * n + i: self._add(s, *odometry_speed_of(data)), qos,
                                      raw=True, event_callbacks=subscription_events(i))
@@ -147,6 +153,16 @@ class FeatureAggregatorNode(Node):
     def _add_pose(self, stream: int, data: bytes) -> None:
         stamp_ns, x, y = pose_stamped_of(data)[:3]
         self._add(stream, stamp_ns, (x, y))
+
+    def _add_pose_array(self, data: bytes) -> None:
+        stamp_ns, poses = pose_array_of(data)
+        n = self.n_robots
+        if len(poses) != n:
+            self.get_logger().warning(f"ignoring a pose array of {len(poses)} poses (robots: {n})",
+                                      throttle_duration_sec=5.0)
+            return
+        for i, (x, y) in enumerate(poses[:, :2].tolist()):
+            self._add(POSE * n + i, stamp_ns, (x, y))
 
     def _add(self, stream: int, stamp_ns: int, value) -> None:
         self.sampler.add(stream, stamp_ns, value)

@@ -27,6 +27,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from swarm_sim_node import topics
 from swarm_sim_node.workspace import ARENA_DIR, BAG_DIR, CONFIG_DIR, MISSION_DIR
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
 from swarmgail.orchestrator import (NodeSpec, Supervisor, describe_exit, install_stop_handlers,
@@ -106,14 +107,15 @@ def parameters(args: argparse.Namespace, arena_path: Path, mission: str, ui: dic
     ``ui``: the browser tool's own parameters (port, directories); None leaves it out.
     """
     common = {"robots": args.robots, "arena_file": str(arena_path)}
+    poses = {"pose_array_topic": topics.POSES}  # one message a tick from the simulator instead of one per robot
     overrides = {
         "swarm_sim": {**common, "seed": args.seed, "rate_factor": float(args.rate_factor)},
-        "swarm_behaviors": {**common, "seed": args.seed, "use_sim_time": True},
-        "feature_aggregator": {**common, "mission": mission, "use_sim_time": True},
+        "swarm_behaviors": {**common, **poses, "seed": args.seed, "use_sim_time": True},
+        "feature_aggregator": {**common, **poses, "mission": mission, "use_sim_time": True},
     }
     names = [n.name for n in NODES]
     if ui is not None:
-        overrides[UI_NODE.name] = {**common, **ui}
+        overrides[UI_NODE.name] = {**common, **poses, **ui}
         names.append(UI_NODE.name)
     return node_parameters(names, mission=mission, config_dir=CONFIG_DIR, mission_dir=MISSION_DIR,
                            overrides=overrides)

@@ -4,7 +4,9 @@ Run: ``python -m swarm_behaviors.node --ros-args -p robots:=3 -p arena_file:=...
 
 Subscribes ``/swarm/command`` and ``/swarm/beacons`` (std_msgs/String, JSON, schema in
 :mod:`swarm_behaviors.commands`), every robot's pose (``pose_topic``,
-geometry_msgs/PoseStamped, default ``/vicon/robot_{i}/robot_{i}``) and bumper
+geometry_msgs/PoseStamped, default ``/vicon/robot_{i}/robot_{i}``; with ``pose_array_topic``
+set, e.g. to the simulator's ``/swarm/poses``, all of them from that one
+geometry_msgs/PoseArray instead) and bumper
 (``bumper_topic``, std_msgs/Bool, default ``/robot_{i}/bumper``); nothing else, so it
 drives real robots as it drives the simulator. Every ``1 / rate`` seconds it runs
 :meth:`SwarmBehaviors.act` on the latest poses and the bumper contacts received since
@@ -44,7 +46,8 @@ beacons); a file that does not load refuses the reset and keeps the old arena.
 Parameters (``ros2_ws/config/swarm_behaviors.yaml``): ``robots``, ``arena_file`` ("" =
 the empty 4 m x 4 m arena), ``seed``, ``rate`` (Hz), ``pose_timeout`` (s),
 ``pose_topic``, ``bumper_topic``, ``cmd_vel_topic``, ``cmd_vel_stamped``, ``reliable``,
-``state_period`` (s), ``release_period`` (s). Only ``arena_file`` may be changed while
+``state_period`` (s), ``release_period`` (s), ``pose_array_topic`` ("" = the per-robot
+``pose_topic``s). Only ``arena_file`` may be changed while
 running (it takes effect at the next reset).
 """
 from __future__ import annotations
@@ -56,7 +59,7 @@ import time
 import traceback
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseArray, PoseStamped, Twist, TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -69,7 +72,7 @@ from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.qos import COMMAND_QOS, publisher_events, subscription_events, take_queued
 from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
-from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw
+from swarm_sim_node.ros_messages import pose_array_of, pose_stamped_of, quaternion_to_yaw, yaw_of_quaternions
 from swarm_sim_node.spin import run_node
 
 NODE_NAME = "swarm_behaviors"
@@ -90,7 +93,8 @@ class SwarmBehaviorsNode(Node):
              for name, default in (
             ("robots", 3), ("arena_file", ""), ("seed", 0), ("rate", 10.0), ("pose_timeout", 1.0),
             ("pose_topic", topics.POSE), ("bumper_topic", topics.BUMPER), ("cmd_vel_topic", topics.CMD_VEL),
-            ("cmd_vel_stamped", False), ("reliable", True), ("state_period", 1.0), ("release_period", 1.0))}
+            ("cmd_vel_stamped", False), ("reliable", True), ("state_period", 1.0), ("release_period", 1.0),
+            ("pose_array_topic", ""))}
         n = p["robots"]
         if not 1 <= n <= 1000:
             raise ValueError(f"robots must be in [1, 1000], got {n}")
@@ -114,10 +118,13 @@ class SwarmBehaviorsNode(Node):
 
         qos = QoSProfile(depth=topics.INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE if p["reliable"]
                          else ReliabilityPolicy.BEST_EFFORT)
+        if p["pose_array_topic"]:
+            self.create_subscription(PoseArray, p["pose_array_topic"], self._on_pose_array, qos, raw=True)
         for i in range(n):
-            self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
-                                     lambda m, i=i: self._on_pose(i, m), qos, event_callbacks=subscription_events(i),
-                                     raw=True)
+            if not p["pose_array_topic"]:
+                self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
+                                         lambda m, i=i: self._on_pose(i, m), qos,
+                                         event_callbacks=subscription_events(i), raw=True)
             self.create_subscription(Bool, topics.robot_topic(p["bumper_topic"], i),
                                      lambda m, i=i: self._on_bumper(i, m), qos, event_callbacks=subscription_events(i))
         self._command_sub = self.create_subscription(String, topics.COMMAND, self._on_command, COMMAND_QOS)
@@ -162,6 +169,22 @@ class SwarmBehaviorsNode(Node):
         self._pos[0, i] = x, y
         self._theta[0, i] = yaw
         self._pose_ns[i] = self.get_clock().now().nanoseconds
+
+    def _on_pose_array(self, data: bytes) -> None:
+        poses = pose_array_of(data)[1]
+        n = self.n_robots
+        if len(poses) != n:
+            self.get_logger().warning(f"ignoring a pose array of {len(poses)} poses (robots: {n})",
+                                      throttle_duration_sec=5.0)
+            return
+        yaw = yaw_of_quaternions(poses[:, 3:])
+        good = np.isfinite(poses[:, :2]).all(1) & np.isfinite(yaw)
+        for i in np.flatnonzero(~good):
+            self._warn(i, f"ignoring a pose with a non-finite position or orientation ({poses[i, 0]}, "
+                          f"{poses[i, 1]}, yaw {yaw[i]})")
+        self._pos[0, good] = poses[good, :2]
+        self._theta[0, good] = yaw[good]
+        self._pose_ns[good] = self.get_clock().now().nanoseconds
 
     def _on_bumper(self, i: int, msg: Bool) -> None:
         if msg.data:

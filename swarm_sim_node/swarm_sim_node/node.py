@@ -7,7 +7,8 @@ of simulated time: ``/robot_i/odom`` (nav_msgs/Odometry: world-frame pose, twist
 achieved forward speed and turn rate), ``/robot_i/scan`` (sensor_msgs/LaserScan of the
 other robots, :func:`swarm_sim_node.scan.cast_scan`), ``/robot_i/bumper`` (std_msgs/Bool,
 contact since the previous message), ``/robot_i/ground_color`` (std_msgs/UInt8) and
-``/vicon/robot_i/robot_i`` (geometry_msgs/PoseStamped, frame ``world``); and
+``/vicon/robot_i/robot_i`` (geometry_msgs/PoseStamped, frame ``world``); all robots'
+poses in one ``/swarm/poses`` (geometry_msgs/PoseArray, same stamp, :data:`topics.POSES`); and
 ``/clock`` after every physics step. Scans are cast and published only while some
 robot's scan topic has a subscriber (the lidar of 100 robots is a third of the node's
 time). Messages are published as prebuilt CDR bytes
@@ -50,7 +51,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseArray, PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -68,7 +69,7 @@ from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.protection import HardwareProtection
 from swarm_sim_node.qos import publisher_events, subscription_events
 from swarm_sim_node.robot_model import V_MAX, W_MAX
-from swarm_sim_node.ros_messages import seconds_to_ns, split_ns, yaw_to_quaternion
+from swarm_sim_node.ros_messages import pose_array_cdr, seconds_to_ns, split_ns, yaw_to_quaternion
 from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, arena_segments, beam_angles, cast_scan, cast_walls
 from swarm_sim_node.spin import run_node
 from swarm_sim_node.watchdog import CommandWatchdog
@@ -192,6 +193,9 @@ class SwarmSimNode(Node):
         self._bumper_pubs = pubs(Bool, topics.BUMPER)
         self._color_pubs = pubs(UInt8, topics.GROUND_COLOR)
         self._pose_pubs = pubs(PoseStamped, topics.POSE)
+        self._poses_pub = self.create_publisher(PoseArray, topics.POSES, depth)
+        self._poses = np.zeros((n, 7))
+        self._poses[:, 6] = 1.0
         angle_min, increment = beam_angles(self._beams)
         odoms, scans, poses = [], [], []
         for i in range(n):
@@ -311,6 +315,10 @@ class SwarmSimNode(Node):
             self._bumper_pubs[i].publish(self._bool_data[bumper[i]])
             self._color_pubs[i].publish(self._color_data[color[i]])
             self._pose_pubs[i].publish(self._pose_data.data(i))
+        self._poses[:, :2] = pos
+        self._poses[:, 5] = qz
+        self._poses[:, 6] = qw
+        self._poses_pub.publish(pose_array_cdr(self.clock_ns, topics.WORLD_FRAME, self._poses))
 
     # ------------------------------------------------------------ services
 

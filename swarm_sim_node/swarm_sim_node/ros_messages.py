@@ -134,3 +134,64 @@ def odometry_speed_of(data: bytes) -> tuple[int, float]:
 
     msg = deserialize_message(data, Odometry)
     return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec), msg.twist.twist.linear.x
+
+
+def _align(offset: int, to: int) -> int:
+    """``offset`` (bytes from the buffer's start) moved on to a multiple of ``to`` from the CDR payload (byte 4)."""
+    return offset + (-(offset - 4)) % to
+
+
+def pose_array_cdr(stamp_ns: int, frame_id: str, poses: np.ndarray) -> bytes:
+    """The little-endian CDR bytes of a geometry_msgs/PoseArray (what ``serialize_message`` gives).
+
+    ``poses``: (N, 7) float ``x, y, z, qx, qy, qz, qw`` (m, unit quaternion), one row per pose.
+    """
+    sec, nanosec = split_ns(stamp_ns)
+    frame = frame_id.encode() + b"\0"
+    head = CDR_LE + b"\x00\x00" + _HEADER.pack(sec, nanosec, len(frame)) + frame
+    head += bytes(_align(len(head), 4) - len(head))
+    head += _U32.pack(len(poses))
+    head += bytes(_align(len(head), 8) - len(head)) if len(poses) else b""
+    return head + np.ascontiguousarray(poses, dtype="<f8").tobytes()
+
+
+def pose_array_from_cdr(data: bytes) -> tuple[int, np.ndarray] | None:
+    """``(stamp ns, poses (N, 7))`` of a serialised geometry_msgs/PoseArray, or None for any other
+    encoding or a short buffer. Rows are ``x, y, z, qx, qy, qz, qw``; a read-only view of ``data``."""
+    if len(data) < 16 or data[:2] != CDR_LE:
+        return None
+    sec, nanosec, length = _HEADER.unpack_from(data, 4)
+    offset = _align(16 + length, 4)
+    if len(data) < offset + 4:
+        return None
+    count = _U32.unpack_from(data, offset)[0]
+    offset = _align(offset + 4, 8) if count else offset + 4
+    if len(data) < offset + count * _POSE.size:
+        return None
+    poses = np.frombuffer(data, dtype="<f8", count=7 * count, offset=offset).reshape(count, 7)
+    return sec * NS_PER_S + nanosec, poses
+
+
+def pose_array_of(data: bytes) -> tuple[int, np.ndarray]:
+    """``(stamp ns, poses (N, 7))`` of a serialised geometry_msgs/PoseArray in any encoding:
+    :func:`pose_array_from_cdr`, deserialising only what it cannot read."""
+    out = pose_array_from_cdr(data)
+    if out is not None:
+        return out
+    from geometry_msgs.msg import PoseArray
+    from rclpy.serialization import deserialize_message
+
+    msg = deserialize_message(data, PoseArray)
+    poses = np.array([(p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y,
+                       p.orientation.z, p.orientation.w) for p in msg.poses], dtype=float).reshape(-1, 7)
+    return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec), poses
+
+
+def yaw_of_quaternions(q: np.ndarray) -> np.ndarray:
+    """Heading (rad) of (..., 4) quaternions ``qx, qy, qz, qw``: :func:`quaternion_to_yaw` of each
+    (NaN for an all-zero or non-finite one)."""
+    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    with np.errstate(invalid="ignore"):
+        yaw = np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+    bad = ~np.isfinite(np.asarray(q, dtype=float)).all(-1) | ~np.asarray(q, dtype=float).any(-1)
+    return np.where(bad, np.nan, yaw)

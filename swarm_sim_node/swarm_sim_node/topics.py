@@ -19,6 +19,11 @@ GROUND_COLOR = "/robot_{i}/ground_color"
 """std_msgs/UInt8: 0 gray, 1 white, 2 black."""
 POSE = "/vicon/robot_{i}/robot_{i}"
 """geometry_msgs/PoseStamped in ``WORLD_FRAME`` (the ros2-vicon-receiver name and type)."""
+POSES = "/swarm/poses"
+"""geometry_msgs/PoseArray in ``WORLD_FRAME``: every robot's pose in one message, ``poses[i]`` of robot i,
+stamped as the robots' own pose messages. The simulator publishes it beside them so that nodes
+reading every robot (behaviours, aggregator, browser tool) take one message a tick instead of N;
+no real-robot driver does, so those nodes read it only when their ``pose_array_topic`` says so."""
 
 COMMAND = "/swarm/command"
 BEACONS = "/swarm/beacons"

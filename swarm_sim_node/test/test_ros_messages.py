@@ -1,10 +1,12 @@
-"""Reading serialised PoseStamped and Odometry bytes directly, against rclpy's own serialiser."""
+"""Reading serialised PoseStamped, PoseArray and Odometry bytes (and writing PoseArray) directly, against rclpy's own serialiser."""
+import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
-from swarm_sim_node.ros_messages import odometry_speed_from_cdr, odometry_speed_of, pose_stamped_from_cdr
+from swarm_sim_node.ros_messages import (odometry_speed_from_cdr, odometry_speed_of, pose_array_cdr, pose_array_from_cdr,
+                                         pose_array_of, pose_stamped_from_cdr, quaternion_to_yaw, yaw_of_quaternions)
 
 
 @pytest.mark.parametrize("frame_id", ["", "w", "world", "odom12", "robot_17/base_link"])
@@ -40,3 +42,35 @@ def test_odometry_bytes_decode_to_the_stamp_and_speed(frame_id, child):
     assert odometry_speed_from_cdr(data[:60]) is None
     assert odometry_speed_from_cdr(b"\x00\x00" + data[2:]) is None
     assert odometry_speed_of(data) == (42_100_000_000, 0.2875)
+
+
+@pytest.mark.parametrize("frame_id", ["", "w", "wor", "world", "robot_17/odom"])
+@pytest.mark.parametrize("n", [0, 1, 3, 100])
+def test_pose_array_bytes_match_rclpys_serialiser_both_ways(frame_id, n):
+    rng = np.random.default_rng(n)
+    poses = rng.normal(size=(n, 7))
+    msg = PoseArray()
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 77, 5_000_001
+    for row in poses:
+        p = Pose()
+        p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, \
+            p.orientation.w = map(float, row)
+        msg.poses.append(p)
+    data = serialize_message(msg)
+    ours = pose_array_cdr(77_005_000_001, frame_id, poses)
+    assert len(ours) == len(data)  # equal but for padding, which rclpy leaves uninitialised
+    assert deserialize_message(ours, PoseArray) == msg
+    stamp, got = pose_array_from_cdr(data)
+    assert stamp == 77_005_000_001 and np.array_equal(got, poses.reshape(n, 7))
+    assert pose_array_from_cdr(data[:-1] if n else data[:10]) is None
+    assert pose_array_from_cdr(b"\x00\x00" + data[2:]) is None
+    stamp, got = pose_array_of(data)
+    assert np.array_equal(got, poses.reshape(n, 7))
+
+
+def test_vectorised_yaw_matches_the_scalar_one():
+    rng = np.random.default_rng(3)
+    q = np.vstack([rng.normal(size=(50, 4)), [[0, 0, 0, 0], [np.nan, 0, 0, 1], [0, 0, np.inf, 1]]])
+    expected = [quaternion_to_yaw(*row) for row in q]
+    np.testing.assert_allclose(yaw_of_quaternions(q), expected, rtol=0, atol=1e-12)

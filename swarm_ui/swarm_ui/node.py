@@ -21,7 +21,9 @@ Parameters: ``robots``, ``arena_file`` ("" = the empty arena), ``host`` (default
 ``marker_rate`` (Hz, 0 = no markers), ``rate_factor`` (the simulator's at start, shown
 on the page), ``bag_dir`` (where page recordings go),
 ``arena_dir`` (where applied arenas are written; "" = a temporary directory),
-``sim_node``, ``behaviors_node``, ``aggregator_node`` (names of the nodes it drives).
+``sim_node``, ``behaviors_node``, ``aggregator_node`` (names of the nodes it drives),
+``pose_array_topic`` ("" = every robot's pose topic; else one geometry_msgs/PoseArray of all
+robots, such as the simulator's ``/swarm/poses``).
 """
 from __future__ import annotations
 
@@ -35,7 +37,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseArray, PoseStamped
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
@@ -52,7 +54,7 @@ from swarm_behaviors.node import STATE_QOS
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena
 from swarm_sim_node.qos import COMMAND_QOS, subscription_events
-from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, stamp_to_ns
+from swarm_sim_node.ros_messages import pose_array_of, pose_stamped_of, quaternion_to_yaw, stamp_to_ns, yaw_of_quaternions
 from swarm_sim_node.spin import run_node
 from swarm_bags.errors import BagError
 from swarm_bags.recorder_node import SESSION_QOS, BagRecorder
@@ -85,7 +87,8 @@ class SwarmUiNode(Node):
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("robots", 3), ("arena_file", ""), ("host", "127.0.0.1"), ("port", 8765), ("scene_rate", 15.0),
             ("marker_rate", 2.0), ("rate_factor", 1.0), ("bag_dir", "bags"), ("arena_dir", ""), ("sim_node", "swarm_sim"),
-            ("behaviors_node", "swarm_behaviors"), ("aggregator_node", "feature_aggregator"))}
+            ("behaviors_node", "swarm_behaviors"), ("aggregator_node", "feature_aggregator"),
+            ("pose_array_topic", ""))}
         n = p["robots"]
         if not 1 <= n <= 1000:
             raise ValueError(f"robots must be in [1, 1000], got {n}")
@@ -110,10 +113,13 @@ class SwarmUiNode(Node):
         self._actions: queue.Queue[tuple[int, dict[str, Any]]] = queue.Queue()
 
         qos = QoSProfile(depth=topics.INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        for i in range(n):  # raw bytes: decoding a PoseStamped in Python costs more than the rest of a frame
-            self.create_subscription(PoseStamped, topics.robot_topic(topics.POSE, i),
-                                     lambda data, i=i: self._on_pose(i, data), qos, raw=True,
-                                     event_callbacks=subscription_events(i))
+        if p["pose_array_topic"]:
+            self.create_subscription(PoseArray, p["pose_array_topic"], self._on_pose_array, qos, raw=True)
+        else:
+            for i in range(n):  # raw bytes: decoding a PoseStamped in Python costs more than the rest of a frame
+                self.create_subscription(PoseStamped, topics.robot_topic(topics.POSE, i),
+                                         lambda data, i=i: self._on_pose(i, data), qos, raw=True,
+                                         event_callbacks=subscription_events(i))
         self.create_subscription(Clock, topics.CLOCK, self._on_clock,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         self.create_subscription(Float32MultiArray, topics.FEATURES, self._on_features, 10)
@@ -140,6 +146,17 @@ class SwarmUiNode(Node):
         stamp, x, y, _, qx, qy, qz, qw = pose_stamped_of(data)
         with self._lock:
             self.scene.set_pose(i, stamp, x, y, quaternion_to_yaw(qx, qy, qz, qw))
+
+    def _on_pose_array(self, data: bytes) -> None:
+        stamp, poses = pose_array_of(data)
+        if len(poses) != self.n_robots:
+            self.get_logger().warning(f"ignoring a pose array of {len(poses)} poses (robots: {self.n_robots})",
+                                      throttle_duration_sec=5.0)
+            return
+        yaw = yaw_of_quaternions(poses[:, 3:]).tolist()
+        with self._lock:
+            for i, (x, y) in enumerate(poses[:, :2].tolist()):
+                self.scene.set_pose(i, stamp, x, y, yaw[i])
 
     def _on_clock(self, msg: Clock) -> None:
         with self._lock:
