@@ -94,7 +94,7 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     logs, bag_dir = work / f"logs_{robots}", work / f"bag_{robots}"
     swarmgail = [str(swarmgail or Path(sys.executable).with_name("swarmgail"))]
     sim = subprocess.Popen([*swarmgail, "sim", "--robots", str(robots), "--arena", str(ARENA), "--log-dir", str(logs),
-                            "--status-period", "5"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            "--status-period", "5", "--ui-port", "0"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                            text=True)
     rec = None
     try:

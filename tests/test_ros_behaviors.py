@@ -133,11 +133,11 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     the pose topic and judges it by that and by what the node decided (its latched
     ``/swarm/behavior_state``), not by where the jostling left it. The node acts at 10 Hz on
     poses published at 10 Hz (3 cm apart at full speed; the probe may miss some under load, so
-    a path is judged by its segments, not its samples), so a robot counts as having entered
-    only if its centre was 3 cm inside the circle, and as having passed only if it stayed 3 cm
-    outside. One that entered is
-    switched to stop and commanded to stand (read from its cmd_vel: one held up behind it may
-    still shove it); one that passed is still on Come to the target and was driven.
+    a path is judged by its segments, not its samples), so a robot the node switched may have
+    gone less than 3 cm inside. A switched robot came within 3 cm of the circle and is
+    commanded to stand (read from its cmd_vel: one held up behind it may still shove it); a
+    robot that went 3 cm inside was switched; one that was not is still on Come to the target
+    and was driven.
     """
     probe = swarm
     start = fresh_start(probe)
@@ -156,18 +156,19 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     wait_until(lambda: min(p[-1, 2] for p in paths(probe)) >= t0 + 30.0, 120, "30 s of simulated time")
     tracks = paths(probe)
     closest = np.array([closest_approach(p[:, :2], center) for p in tracks])
-    entered, passed = closest < radius - 0.03, closest > radius + 0.03
-    assert entered.any(), closest
-    # switched to stop: commanded to stand for the last 2 s (20 commands at 10 Hz) of simulated time
-    last_cmds = [np.array(probe.received(f"/robot_{i}/cmd_vel")[-20:]) for i in np.flatnonzero(entered)]
-    assert all(len(c) == 20 and (c == 0).all() for c in last_cmds), last_cmds
     state = latest_behavior_state(probe)
-    behaviors = np.array(state["behaviors"])
-    assert (behaviors[entered] == "stop").all(), (closest, state)
-    assert (behaviors[passed] == "come").all(), (closest, state)
-    assert all(np.allclose(state["targets"][i], target) for i in np.flatnonzero(passed)), state
+    switched = np.array(state["behaviors"]) == "stop"
+    assert switched.any(), (closest, state)
+    # a switched robot reached the circle and is commanded to stand: its last 2 s (20 commands at 10 Hz)
+    assert (closest[switched] < radius + 0.03).all(), (closest, state)
+    last_cmds = [np.array(probe.received(f"/robot_{i}/cmd_vel")[-20:]) for i in np.flatnonzero(switched)]
+    assert all(len(c) == 20 and (c == 0).all() for c in last_cmds), last_cmds
+    # one that went well inside was switched; one that was not switched is still on Come, and was driven
+    assert switched[closest < radius - 0.03].all(), (closest, state)
+    assert (np.array(state["behaviors"])[~switched] == "come").all(), (closest, state)
+    assert all(np.allclose(state["targets"][i], target) for i in np.flatnonzero(~switched)), state
     driven = [np.abs(np.array(probe.received(f"/robot_{i}/cmd_vel"))[:, 0]).max() > 0.05
-              for i in np.flatnonzero(passed)]
+              for i in np.flatnonzero(~switched)]
     assert all(driven), (closest, state)
     done = swarmgail("beacon", "clear")
     assert done.returncode == 0 and "accepted" in done.stdout, done.stdout + done.stderr

@@ -435,8 +435,10 @@ class SwarmUiNode(Node):
         self._marker_pub.publish(msg)
 
     def destroy_node(self) -> None:
-        self.server.close()
-        if self.recorder is not None:
+        server = getattr(self, "server", None)  # None: the constructor failed (rclpy still destroys the node)
+        if server is not None:
+            server.close()
+        if getattr(self, "recorder", None) is not None:
             self._close_recorder()
         super().destroy_node()
 
