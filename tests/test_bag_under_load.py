@@ -32,7 +32,7 @@ from std_msgs.msg import Bool
 
 from swarm_bags import topics as T
 from swarm_bags.reader import read_bag
-from swarm_bags.recorder_node import BagRecorder
+from swarm_bags.recorder_node import SESSION_CLOCK_WAIT, BagRecorder
 from swarm_bags.session import Session
 from swarm_bags.stamps import header_stamp_ns, stamp_report
 
@@ -119,3 +119,21 @@ def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time
     assert sorted(times[bumper]) == expected
     assert sorted(times[T.CLOCK]) == [0, *expected]
     assert json.loads(bag.messages[0].decode().data)["mission"] == "standing_still"
+
+
+def test_auto_clock_waits_for_the_clock_of_a_simulations_session(tmp_path):
+    """An orchestrator's session says sim time: "auto" does not fall back to wall time when no /clock has
+    come within CLOCK_WAIT (at 100 robots discovery took longer), and takes sim time once one arrives."""
+    session = Session(mission="standing_still", arena={"version": 1, "mission": "standing_still"}, n_robots=1,
+                      control_period=1.0, seed=0, clock="sim", source="sim", duration=None)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        rec = BagRecorder(out=tmp_path / "bag", session=session, clock="auto", context=context)
+        rec._clock_deadline = time.monotonic() - 1.0  # CLOCK_WAIT is over, no /clock publisher known
+        assert rec._decide_clock() is None and rec.error is None
+        rec._clock_deadline = time.monotonic() - SESSION_CLOCK_WAIT
+        assert rec._decide_clock() is None and "no /clock arrived within" in rec.error
+        rec.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)

@@ -84,3 +84,14 @@ def test_a_participant_on_the_external_address_does_not_discover_the_nodes(tmp_p
     seen = json.loads(done.stdout.strip().splitlines()[-1])
     assert "open_control" in seen, (seen, done.stderr[-2000:])
     assert "swarm_behaviors" not in seen, seen
+
+
+def test_fastdds_loads_the_localhost_profile_without_an_error(tmp_path):
+    """A profile FastDDS cannot parse is ignored whole, and with it the loopback-only transports."""
+    from swarmgail.ros_env import write_localhost_profile
+
+    env = {**os.environ, "FASTDDS_DEFAULT_PROFILES_FILE": str(write_localhost_profile(tmp_path / "profile.xml"))}
+    done = subprocess.run([sys.executable, "-c", "import rclpy; rclpy.init(); rclpy.create_node('profile_check')"],
+                          env=env, capture_output=True, text=True, timeout=60)
+    out = done.stdout + done.stderr
+    assert done.returncode == 0 and "XMLPARSER" not in out and "Error" not in out, out

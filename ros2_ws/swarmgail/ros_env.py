@@ -51,10 +51,18 @@ LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
+    <data_writer profile_name="swarmgail_writer" is_default_profile="true">
+      <times>
+        <heartbeat_period><sec>0</sec><nanosec>100000000</nanosec></heartbeat_period>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """
-"""FastDDS profile: the default participant uses UDPv4 on the loopback interface and shared memory only."""
+"""FastDDS profile: the default participant uses UDPv4 on the loopback interface and shared memory only,
+and reliable writers send a heartbeat every 0.1 s (FastDDS's default is 3 s): a sample that a busy
+reader's shared-memory queue dropped is asked for and resent at the next heartbeat, so at 3 s a
+repaired message reached the recorder up to 3-4 s late (100 robots recorded: 5 of 59,966)."""
 
 
 def localhost_profile_path() -> Path:

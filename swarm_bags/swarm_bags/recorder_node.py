@@ -24,7 +24,9 @@ to. So the stamps do not depend on how far this process has fallen behind, nor o
 ``/clock`` message held up in transport (100 robots recorded on a busy machine used to
 be logged up to 1 s late, and seconds early). "wall" stamps each message with the time
 it was received (Unix ns). "auto" picks sim when a ``/clock`` message arrives before
-the session is settled, wall otherwise.
+the session is settled, or when the session is a simulation's (``clock: sim``, published by
+an orchestrator; then it waits for the first ``/clock`` however long discovery takes: at
+100 robots it took over 2 s, and the bag came out in wall time), wall otherwise.
 
 A second system in the domain stops the recording with :attr:`BagRecorder.error` (the bag
 is closed with what came before): ``/clock`` stepping back, or ``/swarm/session`` from two
@@ -75,6 +77,8 @@ CLOCK_MARKS = 10_000
 """(reception time, clock) pairs of the latest /clock messages kept to stamp late-taken messages by."""
 CLOCK_WAIT = 2.0
 """Seconds (wall) the "auto" clock waits for a first /clock message once the session is known."""
+SESSION_CLOCK_WAIT = 30.0
+"""Seconds (wall) the "auto" clock waits for the first /clock message when the session is a simulation's."""
 SESSION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          history=HistoryPolicy.KEEP_LAST)
 """QoS of the latched ``/swarm/session`` topic (the orchestrator must publish with it)."""
@@ -401,10 +405,16 @@ class BagRecorder(Node):
             return "wall"
         if self._sim_now is not None:
             return "sim"
-        waiting = time.monotonic() < self._clock_deadline
+        now = time.monotonic()
+        waiting = now < self._clock_deadline
         if self.clock_mode == "sim":
             if not waiting and not self.get_publishers_info_by_topic(T.CLOCK):
                 self._fail("no /clock is published; record with --clock wall")
+            return None
+        if self.clock_mode == "auto" and self.session.clock == "sim" and self.session.source != "record":
+            if now >= self._clock_deadline - CLOCK_WAIT + SESSION_CLOCK_WAIT:
+                self._fail(f"the session says simulated time, but no /clock arrived within {SESSION_CLOCK_WAIT:g} s; "
+                           "record with --clock wall")
             return None
         return None if waiting or self.get_publishers_info_by_topic(T.CLOCK) else "wall"
 
