@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import signal
 import time
+from contextlib import contextmanager
 
 import pytest
 import rclpy
@@ -84,15 +85,27 @@ def _odom(t_ns: int) -> bytes:
     return serialize_message(m)
 
 
-def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time(tmp_path):
-    """DDS received step k's /clock, then robot 0's odometry and bumper, 1 ms apart, for 30 steps;
-    the recorder takes them late: all odometry first, then the clock, then the bumpers."""
+@contextmanager
+def one_robot_recorder(out, *, source: str, clock: str):
+    """A :class:`BagRecorder` of a one-robot sim-time session from ``source``, in a context of its own."""
     session = Session(mission="standing_still", arena={"version": 1, "mission": "standing_still"}, n_robots=1,
-                      control_period=1.0, seed=0, clock="sim", source="test", duration=None)
+                      control_period=1.0, seed=0, clock="sim", source=source, duration=None)
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
-        rec = BagRecorder(out=tmp_path / "bag", session=session, clock="sim", context=context)
+        rec = BagRecorder(out=out, session=session, clock=clock, context=context)
+        try:
+            yield rec
+        finally:
+            rec.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time(tmp_path):
+    """DDS received step k's /clock, then robot 0's odometry and bumper, 1 ms apart, for 30 steps;
+    the recorder takes them late: all odometry first, then the clock, then the bumpers."""
+    with one_robot_recorder(tmp_path / "bag", source="test", clock="sim") as rec:
         wall0, step = 1_700_000_000 * 10**9, 100_000_000
         odom, bumper = T.robot_topic(0, "odom"), T.robot_topic(0, "bumper")
         rec._stamped.add(odom)
@@ -109,9 +122,6 @@ def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time
         for topic, data, received in late:
             rec._on_message(topic, data, {"received_timestamp": received, "source_timestamp": received})
         rec.close()
-        rec.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
     bag = read_bag(tmp_path / "bag")
     times = {t: [m.log_time for m in bag.messages if m.topic == t] for t in (T.CLOCK, odom, bumper)}
     expected = [k * step for k in range(1, 31)]
@@ -124,16 +134,8 @@ def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time
 def test_auto_clock_waits_for_the_clock_of_a_simulations_session(tmp_path):
     """An orchestrator's session says sim time: "auto" does not fall back to wall time when no /clock has
     come within CLOCK_WAIT (at 100 robots discovery took longer), and takes sim time once one arrives."""
-    session = Session(mission="standing_still", arena={"version": 1, "mission": "standing_still"}, n_robots=1,
-                      control_period=1.0, seed=0, clock="sim", source="sim", duration=None)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        rec = BagRecorder(out=tmp_path / "bag", session=session, clock="auto", context=context)
+    with one_robot_recorder(tmp_path / "bag", source="sim", clock="auto") as rec:
         rec._clock_deadline = time.monotonic() - 1.0  # CLOCK_WAIT is over, no /clock publisher known
         assert rec._decide_clock() is None and rec.error is None
         rec._clock_deadline = time.monotonic() - SESSION_CLOCK_WAIT
         assert rec._decide_clock() is None and "no /clock arrived within" in rec.error
-        rec.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
