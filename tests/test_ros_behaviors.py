@@ -134,7 +134,7 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     ``/swarm/behavior_state``), not by where the jostling left it. The node acts at 10 Hz on
     poses published at 10 Hz (3 cm apart at full speed; the probe may miss some under load, so
     a path is judged by its segments, not its samples), so a robot the node switched may have
-    gone less than 3 cm inside. A switched robot came within 3 cm of the circle and is
+    gone less than 3 cm inside. A switched robot came within 3 cm of the circle and is then
     commanded to stand (read from its cmd_vel: one held up behind it may still shove it); a
     robot that went 3 cm inside was switched; one that was not is still on Come to the target
     and was driven.
@@ -159,10 +159,14 @@ def test_a_beacon_switches_the_robots_that_enter_it(swarm):
     state = latest_behavior_state(probe)
     switched = np.array(state["behaviors"]) == "stop"
     assert switched.any(), (closest, state)
-    # a switched robot reached the circle and is commanded to stand: its last 2 s (20 commands at 10 Hz)
+    # a switched robot reached the circle and is commanded to stand: the last 1 s (10 commands at 10 Hz)
+    # of the 1.5 s after the state was read (one switched near the end still had Come commands before)
     assert (closest[switched] < radius + 0.03).all(), (closest, state)
-    last_cmds = [np.array(probe.received(f"/robot_{i}/cmd_vel")[-20:]) for i in np.flatnonzero(switched)]
-    assert all(len(c) == 20 and (c == 0).all() for c in last_cmds), last_cmds
+    cmds = {i: f"/robot_{i}/cmd_vel" for i in np.flatnonzero(switched)}
+    seen = {i: len(probe.received(t)) for i, t in cmds.items()}
+    wait_until(lambda: all(len(probe.received(t)) >= seen[i] + 15 for i, t in cmds.items()), 60, "15 more commands")
+    last_cmds = [np.array(probe.received(t)[-10:]) for t in cmds.values()]
+    assert all((c == 0).all() for c in last_cmds), last_cmds
     # one that went well inside was switched; one that was not switched is still on Come, and was driven
     assert switched[closest < radius - 0.03].all(), (closest, state)
     assert (np.array(state["behaviors"])[~switched] == "come").all(), (closest, state)
@@ -196,6 +200,25 @@ def test_a_pose_array_of_the_wrong_size_or_with_a_non_finite_pose_is_ignored_wit
     assert done.returncode == 0, done.stdout + done.stderr
     wait_until(lambda: (np.linalg.norm(positions(probe) - target, axis=1)
                         < np.linalg.norm(start - target, axis=1) - 0.3).all(), 30, "the robots to approach the target")
+
+
+def test_a_client_whose_reader_the_node_learns_of_late_still_gets_its_answer(swarm):
+    """The answer stays in the node's last answers (transient local): a reader that joins after it was
+    sent, as the teleop's can in effect do under load, reads it; the recorder's volatile reader would not."""
+    from swarm_sim_node.qos import STATUS_QOS
+
+    probe = swarm
+    done = swarmgail("teleop", "stop", "--robots", "all", "--id", "answered-before-you-came")
+    assert done.returncode == 0 and done.stdout.startswith("accepted"), done.stdout + done.stderr
+    got = []
+    sub = probe.node.create_subscription(String, "/swarm/command_status", lambda m: got.append(json.loads(m.data)),
+                                         STATUS_QOS)
+    try:
+        wait_until(lambda: any(s.get("id") == "answered-before-you-came" for s in got), 20, "the earlier answer")
+    finally:
+        probe.node.destroy_subscription(sub)
+    assert [s for s in got if s.get("id") == "answered-before-you-came"] == [
+        {"status": "accepted", "kind": "command", "id": "answered-before-you-came"}]
 
 
 def test_malformed_commands_are_rejected_with_reasons_and_a_valid_command_still_works(swarm):

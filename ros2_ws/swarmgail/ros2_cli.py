@@ -24,7 +24,7 @@ def ros2_pub_line(topic: str, json_text: str) -> str:
     return f"ros2 topic pub --once {topic} std_msgs/msg/String \"{{data: '{shell}'}}\""
 
 
-def publish_message(topic: str, message: dict, *, kind: str, command_id: str | None, timeout: float,
+def publish_message(topic: str, message: dict, *, kind: str, command_id: str, timeout: float,
                     dry_run: bool = False) -> int:
     """Send a checked ``message`` on ``topic`` and print the behaviours node's answer; the exit status.
 

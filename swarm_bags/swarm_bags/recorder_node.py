@@ -77,6 +77,9 @@ CLOCK_MARKS = 10_000
 """(reception time, clock) pairs of the latest /clock messages kept to stamp late-taken messages by."""
 CLOCK_WAIT = 2.0
 """Seconds (wall) the "auto" clock waits for a first /clock message once the session is known."""
+ANSWER_TOPICS = frozenset({T.COMMAND_STATUS})
+"""Topics offered transient local so that a client finds its own late answer, but recorded volatile: the
+bag holds the answers to what was sent while it recorded, not those of earlier commands."""
 SESSION_CLOCK_WAIT = 30.0
 """Seconds (wall) the "auto" clock waits for the first /clock message when the session is a simulation's."""
 SESSION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -248,7 +251,8 @@ class BagRecorder(Node):
                 continue
             infos = [i for i in infos if i.topic_type == msgtype]
             best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
-            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            latched = topic not in ANSWER_TOPICS and all(
+                i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
             qos = QoSProfile(depth=DEPTH, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)

@@ -2,8 +2,9 @@
 
 Used by ``swarmgail teleop`` and ``swarmgail beacon`` (and any client of the interface): publish a std_msgs/String on
 ``/swarm/command`` or ``/swarm/beacons`` once a subscriber is matched, then wait for
-the matching reply on ``/swarm/command_status`` (by ``id``; without one, the next reply
-of the same kind).
+the matching reply on ``/swarm/command_status`` (by ``id``, which the message must carry:
+the client also reads the node's last answers, :data:`swarm_sim_node.qos.STATUS_QOS`, in
+case the node answered before its writer had matched the client's reader).
 
 Exit statuses of the clients (:attr:`Reply.exit_code`): :data:`EXIT_ACCEPTED` 0,
 :data:`EXIT_REJECTED` 1, :data:`EXIT_NO_ANSWER` 3 (nobody answered); 2 stays argparse's
@@ -39,15 +40,18 @@ class Reply:
         return f"rejected: {self.status.get('reason', '(no reason given)')}"
 
 
-def send(topic: str, data: str, *, kind: str, command_id: str | None, timeout: float = 10.0) -> Reply:
-    """Publish ``data`` on ``topic`` and return the behaviours node's reply (waits up to ``timeout`` s per phase)."""
+def send(topic: str, data: str, *, kind: str, command_id: str, timeout: float = 10.0) -> Reply:
+    """Publish ``data`` (whose ``id`` is ``command_id``) on ``topic`` and return the behaviours node's reply
+    (waits up to ``timeout`` s per phase)."""
+    if not command_id:
+        raise ValueError("command_id: a command sent by the client needs an id to match its answer by")
     import rclpy
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
     from swarm_sim_node import topics
-    from swarm_sim_node.qos import COMMAND_QOS
+    from swarm_sim_node.qos import COMMAND_QOS, STATUS_QOS
 
     replies: list[dict] = []
 
@@ -56,15 +60,14 @@ def send(topic: str, data: str, *, kind: str, command_id: str | None, timeout: f
             status = json.loads(msg.data)
         except json.JSONDecodeError:
             return
-        if isinstance(status, dict) and status.get("kind") == kind and (
-                command_id is None or status.get("id") == command_id):
+        if isinstance(status, dict) and status.get("kind") == kind and status.get("id") == command_id:
             replies.append(status)
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = Node("swarmgail_teleop")
         pub = node.create_publisher(String, topic, COMMAND_QOS)
-        sub = node.create_subscription(String, topics.COMMAND_STATUS, on_status, COMMAND_QOS)
+        sub = node.create_subscription(String, topics.COMMAND_STATUS, on_status, STATUS_QOS)
 
         def wait_for(condition, seconds: float) -> bool:
             deadline = time.monotonic() + seconds

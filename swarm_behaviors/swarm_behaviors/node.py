@@ -70,7 +70,7 @@ from swarm_behaviors.commands import Command, CommandError, parse_beacons, parse
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
-from swarm_sim_node.qos import COMMAND_QOS, publisher_events, subscription_events, take_queued
+from swarm_sim_node.qos import COMMAND_QOS, STATUS_QOS, publisher_events, subscription_events, take_queued
 from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
 from swarm_sim_node.ros_messages import pose_array_of, pose_stamped_of, quaternion_to_yaw, yaw_of_quaternions
 from swarm_sim_node.spin import run_node
@@ -129,7 +129,7 @@ class SwarmBehaviorsNode(Node):
                                      lambda m, i=i: self._on_bumper(i, m), qos, event_callbacks=subscription_events(i))
         self._command_sub = self.create_subscription(String, topics.COMMAND, self._on_command, COMMAND_QOS)
         self._beacons_sub = self.create_subscription(String, topics.BEACONS, self._on_beacons, COMMAND_QOS)
-        self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, COMMAND_QOS)
+        self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, STATUS_QOS)
         self._stamped = p["cmd_vel_stamped"]
         msg_type = TwistStamped if self._stamped else Twist
         self._cmd_pubs = [self.create_publisher(msg_type, topics.robot_topic(p["cmd_vel_topic"], i), 10,

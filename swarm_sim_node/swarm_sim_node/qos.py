@@ -25,6 +25,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
 """Reliable, keep-all: the command, beacon and command-status topics (depth is unused with keep-all)."""
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The behaviours node's ``/swarm/command_status`` writer, and a client that waits for its own answer.
+
+Reliable, and transient local with the last 100 answers: a client (``swarmgail teleop``)
+publishes once it sees the node's endpoints, but the node's writer may not have seen the
+client's reader yet when it answers; a volatile answer was then never delivered, and the
+client said "no reply" for a command the node had carried out (seen under load). Answers
+carry the command's id, so a client reading the history takes only its own. Subscribers
+with :data:`COMMAND_QOS` (volatile) still match and get only new answers."""
 TAKE_LIMIT = 1000
 """Most queued messages :func:`take_queued` returns at once (so a flood cannot starve the node's timers)."""
 
