@@ -70,7 +70,7 @@ from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.qos import subscription_events
-from swarm_sim_node.ros_messages import odometry_speed_of, pose_array_of, pose_stamped_of, seconds_to_ns
+from swarm_sim_node.ros_messages import odometry_speed_of, pose_stamped_of, robot_poses_of, seconds_to_ns
 from swarm_sim_node.spin import run_node
 
 NODE_NAME = "feature_aggregator"
@@ -155,14 +155,13 @@ class FeatureAggregatorNode(Node):
         self._add(stream, stamp_ns, (x, y))
 
     def _add_pose_array(self, data: bytes) -> None:
-        stamp_ns, poses = pose_array_of(data)
-        n = self.n_robots
-        if len(poses) != n:
-            self.get_logger().warning(f"ignoring a pose array of {len(poses)} poses (robots: {n})",
-                                      throttle_duration_sec=5.0)
+        try:
+            stamp_ns, xy, _ = robot_poses_of(data, self.n_robots)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring {exc}", throttle_duration_sec=5.0)
             return
-        for i, (x, y) in enumerate(poses[:, :2].tolist()):
-            self._add(POSE * n + i, stamp_ns, (x, y))
+        for i, (x, y) in enumerate(xy.tolist()):
+            self._add(POSE * self.n_robots + i, stamp_ns, (x, y))
 
     def _add(self, stream: int, stamp_ns: int, value) -> None:
         self.sampler.add(stream, stamp_ns, value)

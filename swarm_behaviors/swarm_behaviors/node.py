@@ -72,7 +72,7 @@ from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.qos import COMMAND_QOS, STATUS_QOS, publisher_events, subscription_events, take_queued
 from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
-from swarm_sim_node.ros_messages import pose_array_of, pose_stamped_of, quaternion_to_yaw, yaw_of_quaternions
+from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, robot_poses_of
 from swarm_sim_node.spin import run_node
 
 NODE_NAME = "swarm_behaviors"
@@ -171,18 +171,16 @@ class SwarmBehaviorsNode(Node):
         self._pose_ns[i] = self.get_clock().now().nanoseconds
 
     def _on_pose_array(self, data: bytes) -> None:
-        poses = pose_array_of(data)[1]
-        n = self.n_robots
-        if len(poses) != n:
-            self.get_logger().warning(f"ignoring a pose array of {len(poses)} poses (robots: {n})",
-                                      throttle_duration_sec=5.0)
+        try:
+            _, xy, yaw = robot_poses_of(data, self.n_robots)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring {exc}", throttle_duration_sec=5.0)
             return
-        yaw = yaw_of_quaternions(poses[:, 3:])
-        good = np.isfinite(poses[:, :2]).all(1) & np.isfinite(yaw)
+        good = np.isfinite(xy).all(1) & np.isfinite(yaw)
         for i in np.flatnonzero(~good):
-            self._warn(i, f"ignoring a pose with a non-finite position or orientation ({poses[i, 0]}, "
-                          f"{poses[i, 1]}, yaw {yaw[i]})")
-        self._pos[0, good] = poses[good, :2]
+            self._warn(i, f"ignoring a pose with a non-finite position or orientation ({xy[i, 0]}, "
+                          f"{xy[i, 1]}, yaw {yaw[i]})")
+        self._pos[0, good] = xy[good]
         self._theta[0, good] = yaw[good]
         self._pose_ns[good] = self.get_clock().now().nanoseconds
 

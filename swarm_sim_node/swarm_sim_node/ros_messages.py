@@ -190,8 +190,17 @@ def pose_array_of(data: bytes) -> tuple[int, np.ndarray]:
 def yaw_of_quaternions(q: np.ndarray) -> np.ndarray:
     """Heading (rad) of (..., 4) quaternions ``qx, qy, qz, qw``: :func:`quaternion_to_yaw` of each
     (NaN for an all-zero or non-finite one)."""
-    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    q = np.asarray(q, dtype=float)
+    x, y, z, w = np.moveaxis(q, -1, 0)
     with np.errstate(invalid="ignore"):
         yaw = np.arctan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
-    bad = ~np.isfinite(np.asarray(q, dtype=float)).all(-1) | ~np.asarray(q, dtype=float).any(-1)
-    return np.where(bad, np.nan, yaw)
+    return np.where(np.isfinite(q).all(-1) & q.any(-1), yaw, np.nan)
+
+
+def robot_poses_of(data: bytes, n_robots: int) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(stamp ns, positions (N, 2) m, headings (N,) rad)`` of a serialised PoseArray of ``n_robots``
+    robots (``poses[i]`` is robot i); ValueError naming both counts for an array of another size."""
+    stamp_ns, poses = pose_array_of(data)
+    if len(poses) != n_robots:
+        raise ValueError(f"a pose array of {len(poses)} poses (robots: {n_robots})")
+    return stamp_ns, poses[:, :2], yaw_of_quaternions(poses[:, 3:])

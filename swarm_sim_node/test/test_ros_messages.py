@@ -6,7 +6,8 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 
 from swarm_sim_node.ros_messages import (odometry_speed_from_cdr, odometry_speed_of, pose_array_cdr, pose_array_from_cdr,
-                                         pose_array_of, pose_stamped_from_cdr, quaternion_to_yaw, yaw_of_quaternions)
+                                         pose_array_of, pose_stamped_from_cdr, quaternion_to_yaw, robot_poses_of,
+                                         yaw_of_quaternions)
 
 
 @pytest.mark.parametrize("frame_id", ["", "w", "world", "odom12", "robot_17/base_link"])
@@ -74,3 +75,11 @@ def test_vectorised_yaw_matches_the_scalar_one():
     q = np.vstack([rng.normal(size=(50, 4)), [[0, 0, 0, 0], [np.nan, 0, 0, 1], [0, 0, np.inf, 1]]])
     expected = [quaternion_to_yaw(*row) for row in q]
     np.testing.assert_allclose(yaw_of_quaternions(q), expected, rtol=0, atol=1e-12)
+
+
+def test_robot_poses_name_an_array_of_the_wrong_size():
+    poses = np.array([[1.0, 2.0, 0.0, 0.0, 0.0, np.sin(0.3), np.cos(0.3)]] * 3)
+    stamp, xy, yaw = robot_poses_of(pose_array_cdr(5, "world", poses), 3)
+    assert stamp == 5 and np.array_equal(xy, poses[:, :2]) and np.allclose(yaw, 0.6)
+    with pytest.raises(ValueError, match=r"a pose array of 3 poses \(robots: 4\)"):
+        robot_poses_of(pose_array_cdr(5, "world", poses), 4)

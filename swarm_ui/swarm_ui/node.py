@@ -54,7 +54,7 @@ from swarm_behaviors.node import STATE_QOS
 from swarm_sim_node import topics
 from swarm_sim_node.arena import Arena, load_arena
 from swarm_sim_node.qos import COMMAND_QOS, subscription_events
-from swarm_sim_node.ros_messages import pose_array_of, pose_stamped_of, quaternion_to_yaw, stamp_to_ns, yaw_of_quaternions
+from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, robot_poses_of, stamp_to_ns
 from swarm_sim_node.spin import run_node
 from swarm_bags.errors import BagError
 from swarm_bags.recorder_node import SESSION_QOS, BagRecorder
@@ -148,15 +148,14 @@ class SwarmUiNode(Node):
             self.scene.set_pose(i, stamp, x, y, quaternion_to_yaw(qx, qy, qz, qw))
 
     def _on_pose_array(self, data: bytes) -> None:
-        stamp, poses = pose_array_of(data)
-        if len(poses) != self.n_robots:
-            self.get_logger().warning(f"ignoring a pose array of {len(poses)} poses (robots: {self.n_robots})",
-                                      throttle_duration_sec=5.0)
+        try:
+            stamp, xy, yaw = robot_poses_of(data, self.n_robots)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignoring {exc}", throttle_duration_sec=5.0)
             return
-        yaw = yaw_of_quaternions(poses[:, 3:]).tolist()
         with self._lock:
-            for i, (x, y) in enumerate(poses[:, :2].tolist()):
-                self.scene.set_pose(i, stamp, x, y, yaw[i])
+            for i, ((x, y), heading) in enumerate(zip(xy.tolist(), yaw.tolist())):
+                self.scene.set_pose(i, stamp, x, y, heading)
 
     def _on_clock(self, msg: Clock) -> None:
         with self._lock:
