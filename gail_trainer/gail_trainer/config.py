@@ -24,6 +24,7 @@ from pathlib import Path
 
 from feature_aggregator.features import FEATURE_GROUPS
 from swarm_sim_node.missions import MISSIONS
+from swarm_sim_node.observation_sets import OBSERVATIONS
 
 ALGOS = ("gail", "ppo")
 SIMS = ("inprocess", "ros")
@@ -108,6 +109,8 @@ class TrainConfig:
     """Feature groups the discriminator does not see, comma-separated: speed, grouping, coverage, visits, travel."""
     bc_epochs: int = 0
     """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
+    observation: str = "paper"
+    """The policy's local observation: paper (the 10 values) or, beyond the paper, heading or heading_patch (the 10 values, the arena-frame heading, a memory of the last coloured patch; swarm_sim_node.observation_sets)."""
     torch_threads: int = 1
     """Torch intra-op threads (the simulator and the networks are small)."""
     protection: bool = False
@@ -144,6 +147,8 @@ class TrainConfig:
             out.append(f"disc_drop: unknown feature groups {bad}; expected some of {', '.join(FEATURE_GROUPS)}")
         elif len(set(self.disc_drop)) == len(FEATURE_GROUPS):
             out.append("disc_drop: the discriminator needs at least one feature group")
+        if self.observation not in OBSERVATIONS:
+            out.append(f"observation: must be one of {', '.join(OBSERVATIONS)}, got {self.observation!r}")
         if self.bc_epochs < 0:
             out.append(f"bc_epochs: must be >= 0, got {self.bc_epochs}")
         if not (math.isfinite(self.disc_input_noise) and self.disc_input_noise >= 0):

@@ -1,7 +1,7 @@
 """Demonstrations for GAIL: rollouts of a demonstration as ``imitation`` trajectories.
 
-Every robot of every rollout is one trajectory: its joint observations (T+1, 33)
-(local values, then its env's features) and its actions (T, 2) normalised to
+Every robot of every rollout is one trajectory: its joint observations (T+1, 33 + K)
+(local values, its env's features, the local extras of the run's observation set) and its actions (T, 2) normalised to
 ``[-1, 1]`` as the policy acts (:func:`gail_trainer.spaces.to_normalized`), with the
 env's mission reward per step. A :class:`Demonstrations` keeps the trajectories,
 the mission return of each rollout and where they came from (for the plots).
@@ -39,10 +39,14 @@ class Demonstrations:
         return sum(len(t.acts) for t in self.trajectories)
 
 
-def from_rollout(rollout, *, source: str, names: Sequence[str] = ()) -> Demonstrations:
-    """Demonstrations from one :class:`gail_trainer.rollouts.Rollout` (actions normalised as the policy acts)."""
+def from_rollout(rollout, *, source: str, names: Sequence[str] = (), observation: str = "paper") -> Demonstrations:
+    """Demonstrations from one :class:`gail_trainer.rollouts.Rollout` (actions normalised as the policy acts),
+    observed in set ``observation`` (the extras rebuilt from the rollout's headings and ground colours)."""
     from swarm_bags.trajectories import rollout_to_trajectories
+    from swarm_sim_node.observation_sets import extend_observations
 
+    if observation != "paper":
+        rollout = dataclasses.replace(rollout, obs=extend_observations(observation, rollout.obs, rollout.theta))
     trajs = rollout_to_trajectories(rollout, action_map=to_normalized)
     return Demonstrations(trajectories=tuple(trajs), returns=tuple(np.asarray(rollout.rewards).sum(0).tolist()),
                           source=source, names=tuple(names), seeds=tuple(getattr(rollout, "seeds", ())))
@@ -160,5 +164,5 @@ def load_demonstrations(cfg) -> Demonstrations:
     parts = []
     for path, bag in zip(cfg.demos, bags):
         rollout, source = bag_demonstrations(bag, mission=cfg.mission, n_rollouts=cfg.demo_rollouts)
-        parts.append(from_rollout(rollout, source=source, names=[str(path)]))
+        parts.append(from_rollout(rollout, source=source, names=[str(path)], observation=cfg.observation))
     return combine(parts, source=cfg.demo_source)

@@ -80,9 +80,11 @@ def policy_rollout(path: str | Path, cfg: TrainConfig, seeds: Sequence[int],
     """Episodes (one env per seed) of the exported policy at ``path`` in ``cfg``'s arena and timing
     (with the protection layer if ``protection``, default ``cfg.protection``)."""
     arena = mission_arena(cfg.mission, cfg.arena or None)
-    return run_policy(runtime_actor(load_policy(path)), arena=arena, seeds=seeds, n_robots=cfg.robots,
+    policy = load_policy(path)
+    return run_policy(runtime_actor(policy), arena=arena, seeds=seeds, n_robots=cfg.robots,
                       episode_seconds=cfg.episode_seconds, control_period=cfg.control_period,
-                      physics_dt=cfg.physics_dt, protection=cfg.protection if protection is None else protection)
+                      physics_dt=cfg.physics_dt, protection=cfg.protection if protection is None else protection,
+                      observation=policy.observation)
 
 
 def evaluate_policy(path: str | Path, cfg: TrainConfig, seeds: Sequence[int],

@@ -2,7 +2,8 @@
 
 The exported network is the deterministic path of
 :class:`stable_baselines3.common.policies.ActorCriticPolicy` with the
-:class:`~gail_trainer.networks.LocalObsExtractor`: local slice -> ``mlp_extractor.policy_net``
+:class:`~gail_trainer.networks.LocalObsExtractor`: local values (the 10 and the extras of the
+policy's observation set, named in ``obs_labels``) -> ``mlp_extractor.policy_net``
 (Linear + activation per hidden layer) -> ``action_net`` (Linear) = mean normalised
 action, which :mod:`turtlebot_controller.policy_runtime` clips and rescales to
 (v m/s, w rad/s) exactly as :func:`gail_trainer.spaces.to_physical` does in training.
@@ -16,7 +17,7 @@ import numpy as np
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
+from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
 from turtlebot_controller.policy_runtime import MlpPolicy, save_policy
 
 from .networks import LocalObsExtractor
@@ -47,12 +48,13 @@ def actor_layers(policy: ActorCriticPolicy) -> tuple[list[np.ndarray], list[np.n
 def runtime_policy(policy: ActorCriticPolicy, metadata: Mapping | None = None) -> MlpPolicy:
     """The numpy runtime equivalent of ``policy``'s deterministic actor (without writing files)."""
     weights, biases, activation = actor_layers(policy)
-    return MlpPolicy(weights=weights, biases=biases, activation=activation, obs_labels=OBS_LABELS,
+    return MlpPolicy(weights=weights, biases=biases, activation=activation, obs_labels=policy.pi_features_extractor.labels,
                      action_low=ACTION_LOW, action_high=ACTION_HIGH, metadata=metadata)
 
 
 def export_policy(policy: ActorCriticPolicy, path: str | Path, metadata: Mapping | None = None) -> Path:
     """Write ``<path>.npz`` + ``<path>.json`` loadable by ``turtlebot_controller.policy_runtime.load_policy``."""
     weights, biases, activation = actor_layers(policy)
-    return save_policy(path, weights=weights, biases=biases, activation=activation, obs_labels=OBS_LABELS,
+    return save_policy(path, weights=weights, biases=biases, activation=activation,
+                       obs_labels=policy.pi_features_extractor.labels,
                        action_low=ACTION_LOW, action_high=ACTION_HIGH, metadata=metadata)

@@ -58,6 +58,11 @@ def train_gail(cfg: TrainConfig, demonstrations: Demonstrations, *, backend: Sim
     env = make_env(cfg, backend)
     model = make_ppo(cfg, env)
     net = discriminator(cfg, env.observation_space, env.action_space)
+    width = demonstrations.trajectories[0].obs.shape[-1]
+    if width != env.observation_space.shape[0]:
+        raise ValueError(f"observation: the demonstrations hold {width} values per observation, observation set "
+                         f"{cfg.observation!r} has {env.observation_space.shape[0]} (build them with "
+                         f"from_rollout(..., observation={cfg.observation!r}))")
     batch = cfg.demo_batch_size
     if demonstrations.n_transitions < batch:
         warnings.warn(f"demo_batch_size {batch} exceeds the {demonstrations.n_transitions} demonstration "

@@ -7,7 +7,8 @@ local observation. The paper zeroed the unused parts of a joint vector; here eac
 network slices its part out of the joint observation instead:
 
 * :class:`LocalObsExtractor` is the SB3 features extractor of the policy (and, as
-  SB3 shares it by default, of the value function): ``obs[..., LOCAL]``.
+  SB3 shares it by default, of the value function): ``obs[..., LOCAL]``, followed by the
+  local extras of a beyond-paper observation set (``obs[..., EXTRAS_START:]``).
 * :class:`SwarmDiscriminator` is an ``imitation`` reward net whose logit is
   ``MLP(RunningNorm([obs[..., SWARM], action]))``. The features are recorded
   unnormalised (seconds, counts, metres); the input :class:`RunningNorm` layer
@@ -25,7 +26,8 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from feature_aggregator.features import FEATURE_GROUPS, N_FEATURES
-from feature_aggregator.joint_obs import LOCAL, SWARM
+from feature_aggregator.joint_obs import EXTRAS_START, LOCAL, SWARM
+from swarm_sim_node.observation_sets import OBSERVATIONS, check_observation, observation_labels
 
 POLICY_HIDDEN = (64, 64)
 """Hidden layers of the policy and value MLPs (paper)."""
@@ -34,19 +36,39 @@ DISCRIMINATOR_HIDDEN = (32, 32)
 
 
 class LocalObsExtractor(BaseFeaturesExtractor):
-    """SB3 features extractor passing on the 10 local values of the joint observation."""
+    """SB3 features extractor passing on the local values of the joint observation: the 10, then the extras.
 
-    def __init__(self, observation_space: gym.spaces.Box):
-        super().__init__(observation_space, features_dim=LOCAL.stop - LOCAL.start)
+    Args:
+        observation_space: the joint observation space (33 + K,).
+        observation: the observation set (:mod:`swarm_sim_node.observation_sets`) with those K extras.
+    """
+
+    def __init__(self, observation_space: gym.spaces.Box, observation: str = "paper"):
+        n_extra = len(OBSERVATIONS[check_observation(observation)])
+        if observation_space.shape != (EXTRAS_START + n_extra,):
+            raise ValueError(f"observation: set {observation!r} needs a joint observation of {EXTRAS_START + n_extra} "
+                             f"values, the space has {observation_space.shape}")
+        super().__init__(observation_space, features_dim=LOCAL.stop - LOCAL.start + n_extra)
+        self.observation = observation
+        self.labels = observation_labels(observation)
+        """Names of the values the policy reads, in order."""
+        self._n_extra = n_extra
 
     def forward(self, observations: th.Tensor) -> th.Tensor:
-        return observations[..., LOCAL]
+        if not self._n_extra:
+            return observations[..., LOCAL]
+        return th.cat((observations[..., LOCAL], observations[..., EXTRAS_START:]), dim=-1)
 
 
-def policy_kwargs(hidden: tuple[int, ...] = POLICY_HIDDEN, *, log_std_init: float = 0.0) -> dict:
-    """``policy_kwargs`` of SB3 PPO's ``MlpPolicy`` for the decentralised SwarmGAIL policy (tanh MLPs)."""
-    return {"features_extractor_class": LocalObsExtractor, "net_arch": {"pi": list(hidden), "vf": list(hidden)},
-            "activation_fn": nn.Tanh, "log_std_init": log_std_init}
+def policy_kwargs(hidden: tuple[int, ...] = POLICY_HIDDEN, *, log_std_init: float = 0.0,
+                  observation: str = "paper") -> dict:
+    """``policy_kwargs`` of SB3 PPO's ``MlpPolicy`` for the decentralised SwarmGAIL policy (tanh MLPs)
+    reading the local values of observation set ``observation``."""
+    out = {"features_extractor_class": LocalObsExtractor, "net_arch": {"pi": list(hidden), "vf": list(hidden)},
+           "activation_fn": nn.Tanh, "log_std_init": log_std_init}
+    if observation != "paper":
+        out["features_extractor_kwargs"] = {"observation": observation}
+    return out
 
 
 class InputNoise(nn.Module):
@@ -69,12 +91,12 @@ def kept_features(drop: tuple[str, ...] = ()) -> tuple[int, ...]:
 class SwarmDiscriminator(RewardNet):
     """GAIL discriminator logit from the swarm features of the state and the focal robot's action.
 
-    ``forward(state (B, 33), action (B, 2), next_state, done) -> (B,)``; only
+    ``forward(state (B, 33 + K), action (B, 2), next_state, done) -> (B,)``; only
     ``state[:, SWARM]`` (the features of ``features``) and ``action`` are read. Larger
     logits mean "expert".
 
     Args:
-        observation_space: the joint observation space (33,).
+        observation_space: the joint observation space (33 + K,).
         action_space: the (normalised) action space (2,).
         hidden: hidden layer sizes of the MLP.
         features: indices of the swarm features it sees (default: all 23; see :func:`kept_features`).

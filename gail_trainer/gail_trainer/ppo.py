@@ -62,9 +62,10 @@ def rollout_seeds(cfg: TrainConfig) -> tuple[int, ...]:
 def record_rollouts(cfg: TrainConfig, files: RunFiles) -> list[Path]:
     """Roll out the exported final policy ``cfg.eval_episodes`` times as bags ``demos/rollout_K``; their paths."""
     arena = mission_arena(cfg.mission, cfg.arena or None)
-    rollout = run_policy(runtime_actor(load_policy(files.policy)), arena=arena, seeds=rollout_seeds(cfg),
-                         n_robots=cfg.robots, episode_seconds=cfg.episode_seconds,
-                         control_period=cfg.control_period, physics_dt=cfg.physics_dt, protection=cfg.protection)
+    policy = load_policy(files.policy)
+    rollout = run_policy(runtime_actor(policy), arena=arena, seeds=rollout_seeds(cfg), n_robots=cfg.robots,
+                         episode_seconds=cfg.episode_seconds, control_period=cfg.control_period,
+                         physics_dt=cfg.physics_dt, protection=cfg.protection, observation=policy.observation)
     out = files.root / "demos"
     shutil.rmtree(out, ignore_errors=True)
     extra = {"run": str(cfg.out), "policy": str(files.policy)}

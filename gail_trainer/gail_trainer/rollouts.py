@@ -1,6 +1,6 @@
 """Policy episodes in-process, as a :class:`~swarm_bags.rollout.Rollout`.
 
-:func:`run_policy` runs a *policy*, any ``act(local (E, N, 10), features (E, 23)) -> cmd
+:func:`run_policy` runs a *policy*, any ``act(local (E, N, 10 + K), features (E, 23)) -> cmd
 (E, N, 2)`` (v m/s, w rad/s), through the training task (:class:`~.swarm_task.SwarmTask`),
 the command held for each control period: :func:`runtime_actor` wraps an exported numpy
 policy (which reads only ``local``), :func:`sb3_actor` an SB3 model acting on the joint
@@ -40,15 +40,18 @@ def sb3_actor(model, *, deterministic: bool = True) -> Actor:
 
 def run_policy(act: Actor, *, arena: Arena, seeds: Sequence[int], n_robots: int = 3,
                episode_seconds: float = EPISODE_SECONDS, control_period: float = 1.0,
-               physics_dt: float = 0.1, protection: bool = False) -> Rollout:
+               physics_dt: float = 0.1, protection: bool = False, observation: str = "paper") -> Rollout:
     """Run one episode per seed with ``act``; env e spawns from ``seeds[e]`` as ``rollout_script`` does.
 
-    With ``protection`` the real robots' hardware protection layer filters the commands
-    every physics step (``acts`` stay the policy's commands)."""
+    ``act`` sees the local values of observation set ``observation`` (an exported policy's
+    :attr:`~turtlebot_controller.policy_runtime.MlpPolicy.observation`). With ``protection``
+    the real robots' hardware protection layer filters the commands every physics step
+    (``acts`` stay the policy's commands)."""
     seeds = tuple(int(s) for s in seeds)
     backend = LocalSim(arena, shards=(len(seeds),), n_robots=n_robots, physics_dt=physics_dt,
                        control_period=control_period, protection=protection)
-    task = SwarmTask(mission=arena.mission, backend=backend, episode_seconds=episode_seconds, bounds=arena.bounds)
+    task = SwarmTask(mission=arena.mission, backend=backend, episode_seconds=episode_seconds, bounds=arena.bounds,
+                     observation=observation)
     local, feats = task.reset(env_seeds=seeds)
     p, th = backend.poses()
     obs_l, feat_l, act_l, rew_l, pos_l, theta_l = [local], [feats], [], [], [p], [th]

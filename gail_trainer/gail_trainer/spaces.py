@@ -1,8 +1,9 @@
 """Observation and action spaces of one agent slot, and the action scaling.
 
 An agent slot is one robot of one environment. Its observation is the joint vector
-``(33,)`` float32 of :mod:`feature_aggregator.joint_obs`: the robot's 10 local values
-(``LOCAL``) followed by the 23 swarm features of its environment (``SWARM``).
+``(33 + K,)`` float32 of :mod:`feature_aggregator.joint_obs`: the robot's 10 local values
+(``LOCAL``), the 23 swarm features of its environment (``SWARM``), then the K extras of its
+observation set (:mod:`swarm_sim_node.observation_sets`; none in the paper's).
 
 The policy acts in the normalised box ``[-1, 1]^2``; :func:`to_physical` maps it
 affinely to the robot's (v m/s, w rad/s) limits ``[0, 0.31] x [-1.9, 1.9]`` and
@@ -16,6 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from feature_aggregator.joint_obs import JOINT_LABELS, LOCAL, SWARM
+from swarm_sim_node.observation_sets import OBSERVATIONS, check_observation
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
 
 OBS_DIM = len(JOINT_LABELS)
@@ -29,9 +31,11 @@ _LOW = np.asarray(ACTION_LOW, dtype=np.float64)
 _HIGH = np.asarray(ACTION_HIGH, dtype=np.float64)
 
 
-def observation_space() -> spaces.Box:
-    """The joint observation space: (33,) float32, unbounded (features are not normalised)."""
-    return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+def observation_space(observation: str = "paper") -> spaces.Box:
+    """The joint observation space of observation set ``observation``: (33 + K,) float32, unbounded
+    (features are not normalised)."""
+    return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM + len(OBSERVATIONS[check_observation(observation)]),),
+                      dtype=np.float32)
 
 
 def action_space() -> spaces.Box:

@@ -3,7 +3,9 @@
 One :meth:`SwarmTask.step` is one control step of every env: the backend holds the
 commands for one control period (1 s of 0.1 s physics substeps by default), then
 the swarm features are updated with ``dt = control_period`` and the mission reward
-of the step is computed from them. An episode is ``episode_steps`` control steps
+of the step is computed from them. The local observation is the simulator's 10 values
+followed by the extras of the task's observation set
+(:mod:`swarm_sim_node.observation_sets`). An episode is ``episode_steps`` control steps
 (51 s / 1 s = 51 by default); all envs reset together.
 """
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 from feature_aggregator.features import BOUNDS, SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from swarm_sim_node.missions import MISSIONS
+from swarm_sim_node.observation_sets import LocalExtras
 from swarm_sim_node.arena import Arena, ArenaError, load_arena
 
 from .sim_backend import SimBackend
@@ -86,10 +89,11 @@ class SwarmTask:
         backend: the simulator (in-process shards or lock-step nodes).
         episode_seconds: episode length (s), a whole number of control periods.
         bounds: the arena's (xmin, ymin, xmax, ymax) (m), for the coverage grid.
+        observation: the robots' observation set (default: the paper's 10 values).
     """
 
     def __init__(self, *, mission: str, backend: SimBackend, episode_seconds: float = EPISODE_SECONDS,
-                 bounds: tuple[float, float, float, float] = BOUNDS):
+                 bounds: tuple[float, float, float, float] = BOUNDS, observation: str = "paper"):
         self.mission = mission
         self.backend = backend
         self.n_envs, self.n_robots = backend.n_envs, backend.n_robots
@@ -97,12 +101,14 @@ class SwarmTask:
         self.episode_steps = episode_steps(episode_seconds, self.dt)
         self.features = SwarmFeatures(n_envs=self.n_envs, n_robots=self.n_robots, bounds=bounds)
         self.reward = MissionReward(mission=mission, n_envs=self.n_envs, n_robots=self.n_robots)
+        self.extras = LocalExtras(observation, (self.n_envs, self.n_robots))
+        self.observation = observation
         self.t = 0
         """Control steps taken in the current episode."""
 
     def reset(self, seed: int | None = None, *, env_seeds: Sequence[int] | None = None
               ) -> tuple[np.ndarray, np.ndarray]:
-        """Start an episode in every env -> local obs (E, N, 10) float32, features (E, 23) float64.
+        """Start an episode in every env -> local obs (E, N, 10 + K) float32, features (E, 23) float64.
 
         ``seed`` respawns the backend's shards from one seed; ``env_seeds`` (E,) instead
         respawns each env from its own seed (in-process backends only).
@@ -112,14 +118,15 @@ class SwarmTask:
         state = self.backend.reset(seed) if env_seeds is None else self.backend.reset_envs(env_seeds)
         self.features.reset()
         self.reward.reset()
+        self.extras.reset()
         self.t = 0
         feats = self.features.update(positions=state.pos, speeds=state.speed, colors=state.color, dt=0.0)
-        return state.obs, feats
+        return self._local(state), feats
 
     def step(self, cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One control step holding ``cmd`` (E, N, 2) (v m/s, w rad/s).
 
-        Returns local obs (E, N, 10) float32 and features (E, 23) after the step,
+        Returns local obs (E, N, 10 + K) float32 and features (E, 23) after the step,
         and the step's mission reward (E,).
         """
         if self.t >= self.episode_steps:
@@ -128,7 +135,12 @@ class SwarmTask:
         feats = self.features.update(positions=state.pos, speeds=state.speed, colors=state.color, dt=self.dt)
         rewards = self.reward.step(features=feats, positions=state.pos, colors=state.color)
         self.t += 1
-        return state.obs, feats, rewards
+        return self._local(state), feats, rewards
+
+    def _local(self, state) -> np.ndarray:
+        if not self.extras.size:
+            return state.obs
+        return np.concatenate((state.obs, self.extras.update(state.theta, state.color)), axis=-1)
 
     @property
     def done(self) -> bool:

@@ -3,8 +3,8 @@
 ``num_envs = E * N`` slots, ordered env-major (slot ``e * N + i`` is robot ``i`` of
 env ``e``). All slots act with the same policy, as the paper's round-robin control
 of every robot by one policy does. Each slot observes its joint observation
-(33 float32: 10 local values, then the 23 features of its env; see
-:mod:`gail_trainer.spaces`), acts in the normalised box ``[-1, 1]^2`` and receives
+(33 + K float32: 10 local values, the 23 features of its env, the K extras of the task's
+observation set; see :mod:`gail_trainer.spaces`), acts in the normalised box ``[-1, 1]^2`` and receives
 the mission reward of its env (shared by the env's robots).
 
 Episodes end for every slot at once after ``task.episode_steps`` steps; they are
@@ -48,7 +48,7 @@ class SwarmVecEnv(VecEnv):
         self._returns = np.zeros(self.n_envs)
         self.completed_returns: list[float] = []
         """Mission returns of every env's finished episodes since the last :meth:`pop_returns`."""
-        super().__init__(self.n_envs * self.n_robots, observation_space(), action_space())
+        super().__init__(self.n_envs * self.n_robots, observation_space(task.observation), action_space())
 
     # ------------------------------------------------------------- VecEnv API
 

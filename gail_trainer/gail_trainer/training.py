@@ -46,7 +46,8 @@ def make_env(cfg: TrainConfig, backend: SimBackend | None = None) -> SwarmVecEnv
         raise ValueError(f"control_period: the simulator steps {backend.control_period} s, "
                          f"the configuration {cfg.control_period} s")
     bounds = mission_arena(cfg.mission, cfg.arena or None).bounds
-    task = SwarmTask(mission=cfg.mission, backend=backend, episode_seconds=cfg.episode_seconds, bounds=bounds)
+    task = SwarmTask(mission=cfg.mission, backend=backend, episode_seconds=cfg.episode_seconds, bounds=bounds,
+                     observation=cfg.observation)
     return SwarmVecEnv(task, seed=cfg.seed)
 
 
@@ -55,7 +56,8 @@ def make_ppo(cfg: TrainConfig, env: SwarmVecEnv) -> PPO:
     return PPO("MlpPolicy", env, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
                learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
                clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=cfg.seed, device="cpu", verbose=0,
-               policy_kwargs=policy_kwargs(cfg.policy_hidden, log_std_init=cfg.log_std_init))
+               policy_kwargs=policy_kwargs(cfg.policy_hidden, log_std_init=cfg.log_std_init,
+                                           observation=cfg.observation))
 
 
 def snapshot_metadata(cfg: TrainConfig, index: int, round_: int, timesteps: int) -> dict:

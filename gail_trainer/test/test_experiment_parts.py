@@ -43,6 +43,11 @@ def test_variants_run_on_the_missions_the_paper_could_not_imitate():
     assert long["timesteps"] == 3 * paper["timesteps"]
     assert next(j for j in jobs if j.id == "gail/spectral_norm/foraging/scripted/0").params["config"][
         "disc_spectral_norm"] is True
+    richer = build_jobs(ExperimentSpec(out="x", variants=("paper", "heading_patch"), preset="quick"))
+    cells = {tuple(j.id.split("/")[2:4]) for j in richer if j.id.startswith("gail/heading_patch/")}
+    assert cells == {("foraging", "scripted"), ("foraging", "ppo")}
+    assert next(j for j in richer if j.id == "gail/heading_patch/foraging/ppo/0").params["config"][
+        "observation"] == "heading_patch"
 
 
 @pytest.mark.parametrize("bad, field", [({"missions": ("swimming",)}, "missions"), ({"sources": ("human",)}, "sources"),

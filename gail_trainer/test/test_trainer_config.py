@@ -64,6 +64,7 @@ def test_lockstep_wire_format_round_trips_and_rejects_bad_requests():
     assert seq == 7 and state.obs.shape == (2, 3, 10) and state.obs.dtype == np.float32
     again = LockstepSim(mission_arena("foraging"), n_envs=2, n_robots=3).reset(12)
     assert np.array_equal(state.pos, again.pos) and np.array_equal(state.obs, again.obs)
+    assert np.array_equal(state.theta, again.theta) and np.array_equal(state.theta, core.sim.theta)
     seq, state = decode_reply(core.handle(encode_request(8, OP_STEP, cmd=np.full((2, 3, 2), 0.3))))
     assert seq == 8 and (state.speed > 0).any()
     assert np.array_equal(SimState.concat(state.split([1, 1])).pos, state.pos)

@@ -37,7 +37,8 @@ class Rollout:
     reward of the transition from step t to t + 1.
 
     Attributes:
-        obs: (T+1, E, N, 10) float32 local observations (bumper = any contact in the period).
+        obs: (T+1, E, N, 10 + K) float32 local observations (bumper = any contact in the period; K extras of
+            an observation set after the 10, :mod:`swarm_sim_node.observation_sets`).
         features: (T+1, E, 23) float64 swarm features.
         acts: (T, E, N, 2) each robot's mean (v m/s, w rad/s) command over the period.
         rewards: (T, E) mission reward per step.

@@ -182,7 +182,7 @@ def bag_rollout(path: str | Path | Bag, *, n_rollouts: int = 5, seed: int | None
 def rollout_to_trajectories(rollout: Rollout, *, action_map=None) -> list[TrajectoryWithRew]:
     """One trajectory per (rollout, robot), env-major (robot i of rollout e at e*N + i).
 
-    Joint obs (T+1, 33), acts (T, 2) physical (v m/s, w rad/s) or ``action_map(acts)``
+    Joint obs (T+1, 33 + K), acts (T, 2) physical (v m/s, w rad/s) or ``action_map(acts)``
     (the trainer passes its normalisation), rewards (T,) of the robot's env.
     """
     obs, features, acts, rewards = (np.asarray(a) for a in (rollout.obs, rollout.features, rollout.acts,

@@ -10,9 +10,10 @@ request ``[seq, op, seed, cmd...]``
     (respawn every env from ``seed``, an integer in [0, 2**31); ``cmd`` is empty)
     or ``OP_STEP`` (hold ``cmd`` = (E, N, 2) (v m/s, w rad/s), row-major, for one
     control period; ``seed`` is ignored).
-reply ``[seq, status, n_envs, n_robots, obs..., pos..., speed...]``
+reply ``[seq, status, n_envs, n_robots, obs..., pos..., speed..., theta...]``
     ``status`` ``STATUS_OK``; ``obs`` (E, N, 10) local observations after the step
-    (or reset), ``pos`` (E, N, 2) m, ``speed`` (E, N) achieved forward speed m/s.
+    (or reset), ``pos`` (E, N, 2) m, ``speed`` (E, N) achieved forward speed m/s,
+    ``theta`` (E, N) headings rad.
     A rejected request is answered ``[seq, STATUS_ERROR, n_envs, n_robots]`` and
     the reason is logged by the node; the simulator state is unchanged.
 
@@ -35,6 +36,7 @@ REQUEST_HEADER = 3
 REPLY_HEADER = 4
 MAX_SEED = 2 ** 31
 _COLOR = slice(OBS_LABELS.index("ground_gray"), OBS_LABELS.index("ground_black") + 1)
+_FIELDS = ("obs", "pos", "speed", "theta")
 
 
 class LockstepError(ValueError):
@@ -51,6 +53,8 @@ class SimState:
     """Positions (E, N, 2) float64, m."""
     speed: np.ndarray
     """Achieved forward speed (E, N) float64, m/s, over the last physics step."""
+    theta: np.ndarray
+    """Headings (E, N) float64, rad."""
 
     @property
     def color(self) -> np.ndarray:
@@ -62,12 +66,12 @@ class SimState:
         """Join the states of several simulators along the env axis."""
         if len(states) == 1:
             return states[0]
-        return SimState(*(np.concatenate([getattr(s, f) for s in states]) for f in ("obs", "pos", "speed")))
+        return SimState(*(np.concatenate([getattr(s, f) for s in states]) for f in _FIELDS))
 
     def split(self, sizes: list[int]) -> list["SimState"]:
         """The inverse of :meth:`concat` for shards of ``sizes`` envs."""
         cuts = np.cumsum(sizes)[:-1]
-        parts = zip(*(np.split(getattr(self, f), cuts) for f in ("obs", "pos", "speed")))
+        parts = zip(*(np.split(getattr(self, f), cuts) for f in _FIELDS))
         return [SimState(*p) for p in parts]
 
 
@@ -93,7 +97,7 @@ class LockstepSim:
     def state(self) -> SimState:
         """Read the sensors (clears the bumper latch) and the positions."""
         sim = self.sim
-        return SimState(obs=sim.observe(), pos=sim.pos.copy(), speed=sim.speed.copy())
+        return SimState(obs=sim.observe(), pos=sim.pos.copy(), speed=sim.speed.copy(), theta=sim.theta.copy())
 
     def reset(self, seed: int) -> SimState:
         """Respawn every env from ``seed``; returns the initial state."""
@@ -163,8 +167,8 @@ def decode_request(data, *, n_envs: int, n_robots: int) -> tuple[int, int, int, 
 def encode_reply(seq: int, state: SimState) -> np.ndarray:
     """A wire reply holding ``state`` (float64, bit-exact for the float32 observations)."""
     e, n = state.speed.shape
-    return np.concatenate(([float(seq), STATUS_OK, e, n], state.obs.ravel(), state.pos.ravel(), state.speed.ravel()),
-                          dtype=np.float64)
+    return np.concatenate(([float(seq), STATUS_OK, e, n], state.obs.ravel(), state.pos.ravel(), state.speed.ravel(),
+                           state.theta.ravel()), dtype=np.float64)
 
 
 def decode_reply(data) -> tuple[int, SimState]:
@@ -175,9 +179,9 @@ def decode_reply(data) -> tuple[int, SimState]:
     seq, status, e, n = (int(v) for v in a[:REPLY_HEADER])
     if status != STATUS_OK:
         raise LockstepError(f"reply {seq}: the simulator rejected the request (see its log)")
-    sizes = (e * n * OBS_DIM, e * n * 2, e * n)
+    sizes = (e * n * OBS_DIM, e * n * 2, e * n, e * n)
     if len(a) != REPLY_HEADER + sum(sizes):
         raise LockstepError(f"reply {seq}: {len(a)} values do not fit {e} envs x {n} robots")
-    obs, pos, speed = np.split(a[REPLY_HEADER:], np.cumsum(sizes)[:-1])
+    obs, pos, speed, theta = np.split(a[REPLY_HEADER:], np.cumsum(sizes)[:-1])
     return seq, SimState(obs=obs.reshape(e, n, OBS_DIM).astype(np.float32), pos=pos.reshape(e, n, 2),
-                         speed=speed.reshape(e, n))
+                         speed=speed.reshape(e, n), theta=theta.reshape(e, n))

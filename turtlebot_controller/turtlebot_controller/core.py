@@ -7,7 +7,8 @@ motion-capture poses of the swarm, ground colour, bumper), each stamped with the
 
 * stops the robot (zero command) while an input it needs has never arrived or is
   older than ``input_timeout`` (``Decision.missing`` names them), or
-* runs the policy on the 10-value observation, passes the command through the
+* runs the policy on its observation (the 10 values, then the extras of its
+  observation set), passes the command through the
   hardware protection layer (:class:`swarm_sim_node.protection.HardwareProtection`,
   the one the simulator models) and sends it, unless it is non-finite (then a stop,
   ``Decision.problem`` says why); a command outside the robot's limits is clamped to
@@ -15,7 +16,8 @@ motion-capture poses of the swarm, ground colour, bumper), each stamped with the
 
 Inputs needed: ``odom`` always; ``scan`` with ``lidar_source="scan"`` or protection;
 with ``lidar_source="poses"`` the pose of every robot in ``robots``; the own pose
-when the ground colour comes from the arena, else ``ground_color``.
+when the ground colour comes from the arena or the observation reads the heading, and
+``ground_color`` unless it comes from the arena.
 """
 from __future__ import annotations
 
@@ -46,7 +48,7 @@ class Decision:
     problem: str | None = None
     """What was wrong with the policy's output (non-finite: stop; out of limits: clamped)."""
     obs: np.ndarray | None = None
-    """The observation (10,) the policy acted on (None when stopped for missing inputs)."""
+    """The observation (10 + K,) the policy acted on (None when stopped for missing inputs)."""
     newest_age: float | None = None
     """Seconds from the newest input's stamp (the data's time, not its arrival) to this step."""
 
@@ -59,7 +61,8 @@ class ControllerCore:
     """One robot's policy, observation, freshness checks and protection layer.
 
     Args:
-        policy: ``policy(obs (10,)) -> (2,)`` (v m/s, w rad/s), e.g. an exported MlpPolicy.
+        policy: ``policy(obs (10 + K,)) -> (2,)`` (v m/s, w rad/s), e.g. an exported MlpPolicy.
+        observation: the policy's observation set (an MlpPolicy's ``observation``; K extras).
         robots: the robot ids of the swarm whose poses feed the lidar (the focal robot included).
         robot: the focal robot's id.
         lidar_source: "poses" (the trained lidar: other robots from their poses) or "scan".
@@ -70,6 +73,7 @@ class ControllerCore:
     """
 
     def __init__(self, *, policy: Callable[[np.ndarray], np.ndarray], robots: Sequence[int], robot: int,
+                 observation: str = "paper",
                  lidar_source: str = "poses", arena: Arena | None = None,
                  protection: HardwareProtection | None = None, input_timeout: float = 0.5, scan_yaw: float = 0.0):
         robots = [int(r) for r in robots]
@@ -92,7 +96,7 @@ class ControllerCore:
         self.protection = protection
         self.timeout_ns = int(input_timeout * NS)
         self.scan_yaw = float(scan_yaw)
-        self.obs = LocalObservation(arena=arena)
+        self.obs = LocalObservation(arena=arena, observation=observation)
         self.pose_lidar = PoseLidar(n_robots=len(robots)) if lidar_source == "poses" else None
         n = len(robots)
         self._pos = np.zeros((n, 2))
@@ -113,7 +117,7 @@ class ControllerCore:
             out.append("scan")
         if self.lidar_source == "poses":
             out += [f"pose of robot {r}" for r in self.robots]
-        elif self.arena is not None:
+        elif self.arena is not None or self.obs.needs_heading:
             out.append(f"pose of robot {self.robot}")
         if self.arena is None:
             out.append("ground_color")

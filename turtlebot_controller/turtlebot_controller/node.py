@@ -120,8 +120,9 @@ class ControllerNode(Node):
             raise ValueError("parameter bumper_source: hazard_detection needs irobot_create_msgs, which is not "
                              "installed (apt install ros-$ROS_DISTRO-irobot-create-msgs), or use bumper")
         self.robot = robot
+        policy = load_policy(p["policy"])
         self.core = ControllerCore(
-            policy=load_policy(p["policy"]), robots=robots, robot=robot, lidar_source=lidar,
+            policy=policy, observation=policy.observation, robots=robots, robot=robot, lidar_source=lidar,
             arena=load_arena(p["arena_file"]) if p["arena_file"] else None,
             protection=HardwareProtection() if p["protection"] else None,
             input_timeout=float(p["input_timeout"]), scan_yaw=float(p["scan_yaw"]))

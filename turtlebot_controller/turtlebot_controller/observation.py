@@ -6,7 +6,9 @@ the policy was trained on) or from the LaserScan (``sectors_from_scan``, which o
 real robot also sees walls, people and cables); the ground colour from the
 ``ground_color`` topic or, on a real robot without ground sensors, a virtual sensor
 (the arena's patches under the pose); and the bumper latched since the last
-observation.
+observation. A beyond-paper observation set appends its extras
+(:class:`swarm_sim_node.observation_sets.LocalExtras`: the heading of the pose, the
+last coloured patch) to the 10 values.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import numpy as np
 
 from swarm_sim_node.arena import Arena, Shape
 from swarm_sim_node.engine import SwarmSim
+from swarm_sim_node.observation_sets import LocalExtras, needs_heading
 from swarm_sim_node.robot_model import BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, WHITE
 from swarm_sim_node.scan import sectors_from_scan
 
@@ -53,9 +56,10 @@ class LocalObservation:
 
     Args:
         arena: when given, the ground colour is looked up from the pose (virtual sensor).
+        observation: the observation set (:mod:`swarm_sim_node.observation_sets`); its heading is the pose's yaw.
     """
 
-    def __init__(self, *, arena: Arena | None = None):
+    def __init__(self, *, arena: Arena | None = None, observation: str = "paper"):
         self._ground = SwarmSim(arena, n_envs=1, n_robots=1) if arena is not None else None
         self.speed = 0.0
         self.sectors = np.full(N_SECTORS, LIDAR_RANGE, dtype=np.float32)
@@ -63,6 +67,8 @@ class LocalObservation:
         self.bumper = False
         self.pose: tuple[float, float, float] | None = None
         self.scan_seen = False
+        self.extras = LocalExtras(observation, (1, 1))
+        self.needs_heading = needs_heading(observation)
 
     def set_speed(self, v: float) -> None:
         """Forward speed (m/s) from odometry; non-finite readings are ignored."""
@@ -95,11 +101,14 @@ class LocalObservation:
         self.bumper = True
 
     def read(self) -> np.ndarray:
-        """The observation (10,) float32; clears the bumper latch."""
-        obs = np.zeros(OBS_DIM, dtype=np.float32)
+        """The observation (10 + K,) float32; clears the bumper latch and updates the patch memory."""
+        obs = np.zeros(OBS_DIM + self.extras.size, dtype=np.float32)
         obs[0] = self.speed
         obs[1:6] = self.sectors
         obs[6 + self.color] = 1.0
         obs[9] = float(self.bumper)
+        if self.extras.size:
+            yaw = self.pose[2] if self.pose is not None else 0.0
+            obs[OBS_DIM:] = self.extras.update(np.array([[yaw]]), np.array([[self.color]]))[0, 0]
         self.bumper = False
         return obs

@@ -8,13 +8,14 @@ An exported policy is two files with the same stem:
     ``activation``, the last layer is linear and gives the *mean* normalised action.
 ``<stem>.json``
     the layout: ``format`` = ``"swarmgail-policy"``, ``version``, ``obs_labels``
-    (the 10 local observation values the policy reads, in order), ``action_labels``
+    (the local observation values the policy reads, in order: the 10 of the paper, then
+    the extras of its observation set, :mod:`swarm_sim_node.observation_sets`), ``action_labels``
     (``["v", "w"]``), ``activation`` (``"tanh"`` or ``"relu"``), ``action_low`` /
     ``action_high`` (physical limits), and free-form ``metadata`` (mission, run,
     snapshot, ...).
 
-The policy maps a local observation ``(..., 10)`` (|v| m/s, 5 lidar sectors m,
-ground one-hot gray/white/black, bumper) to the deterministic (mean) command:
+The policy maps a local observation ``(..., obs_dim)`` (|v| m/s, 5 lidar sectors m,
+ground one-hot gray/white/black, bumper, then any extras) to the deterministic (mean) command:
 the network's output is clipped to ``[-1, 1]`` and mapped affinely to
 ``[action_low, action_high]``, giving ``(..., 2)`` = (v m/s, w rad/s).
 """
@@ -26,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from swarm_sim_node.observation_sets import observation_of_labels
+
 FORMAT = "swarmgail-policy"
 VERSION = 1
 ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
@@ -36,7 +39,7 @@ class PolicyFormatError(ValueError):
 
 
 class MlpPolicy:
-    """A deterministic MLP policy: ``policy(obs (..., 10)) -> (..., 2)`` = (v m/s, w rad/s).
+    """A deterministic MLP policy: ``policy(obs (..., obs_dim)) -> (..., 2)`` = (v m/s, w rad/s).
 
     Args:
         weights: per layer, (out, in) matrices.
@@ -68,10 +71,19 @@ class MlpPolicy:
         if not self.weights or n_in != 2 or self.action_low.shape != (2,) or self.action_high.shape != (2,):
             raise PolicyFormatError(f"the network must end in 2 outputs with 2 action limits, got {n_in}")
         self._act = ACTIVATIONS[activation]
+        try:
+            observation_of_labels(self.obs_labels)
+        except ValueError as exc:
+            raise PolicyFormatError(str(exc)) from None
 
     @property
     def obs_dim(self) -> int:
         return len(self.obs_labels)
+
+    @property
+    def observation(self) -> str:
+        """The observation set of ``obs_labels`` (:mod:`swarm_sim_node.observation_sets`)."""
+        return observation_of_labels(self.obs_labels)
 
     def normalized(self, obs: np.ndarray) -> np.ndarray:
         """The mean normalised action (..., 2), unclipped, for observations (..., obs_dim)."""

@@ -7,7 +7,8 @@ demonstration source and seed, one GAIL run (source ``scripted``: the shipped ba
 every GAIL run evaluated ``eval_episodes`` times; per mission the trivial policies
 (:mod:`.trivial`). A *variant* is a named set of trainer options (:data:`VARIANTS`);
 ``paper`` is the paper's configuration; the beyond-paper variants run on :data:`VARIANT_TARGETS`, the
-feature-group ablations ``no_<group>`` on :data:`ABLATION_TARGETS`.
+feature-group ablations ``no_<group>`` on :data:`ABLATION_TARGETS`, the richer observations ``heading*``
+on :data:`OBSERVATION_TARGETS`.
 
 Layout of an experiment directory ``OUT``::
 
@@ -38,6 +39,8 @@ VARIANT_TARGETS = {"controlled_speed": SOURCES, "dispersion": SOURCES, "foraging
 """(mission, sources) the beyond-paper variants run on: what the paper could not imitate."""
 ABLATION_TARGETS = {"aggregation": ("scripted",), "dispersion": ("scripted",)}
 """(mission, sources) of the feature-group ablation."""
+OBSERVATION_TARGETS = {"foraging": SOURCES}
+"""(mission, sources) of the richer local observations: Foraging, which the paper thought unobservable."""
 
 
 @dataclass(frozen=True)
@@ -56,9 +59,13 @@ VARIANTS: dict[str, Variant] = {
     "long": Variant({"budget_factor": 3}, VARIANT_TARGETS),
     **{f"no_{group}": Variant({"disc_drop": (group,)}, ABLATION_TARGETS)
        for group in ("speed", "grouping", "coverage", "visits", "travel")},
+    "heading": Variant({"observation": "heading"}, OBSERVATION_TARGETS),
+    "heading_patch": Variant({"observation": "heading_patch"}, OBSERVATION_TARGETS),
+    "heading_patch_bc": Variant({"observation": "heading_patch", "bc_epochs": 20}, OBSERVATION_TARGETS),
 }
 """The named trainer variants (``budget_factor`` multiplies the preset's timesteps; ``no_<group>``: the
-discriminator does not see that feature group)."""
+discriminator does not see that feature group; ``heading*``: the policy observes more than the paper's 10
+values, :mod:`swarm_sim_node.observation_sets`)."""
 
 
 @dataclass(frozen=True)

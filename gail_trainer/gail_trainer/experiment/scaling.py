@@ -76,7 +76,9 @@ def scale_seeds(episodes: int) -> tuple[int, ...]:
 def scaled_policy_rollout(policy: str | Path, mission: str, n_robots: int, episodes: int) -> Rollout:
     """Episodes of an exported policy with ``n_robots`` robots in the mission's arena scaled to keep density."""
     arena = scale_arena(mission_arena(mission), density_factor(n_robots))
-    return run_policy(runtime_actor(load_policy(policy)), arena=arena, seeds=scale_seeds(episodes), n_robots=n_robots)
+    policy = load_policy(policy)
+    return run_policy(runtime_actor(policy), arena=arena, seeds=scale_seeds(episodes), n_robots=n_robots,
+                      observation=policy.observation)
 
 
 def scaled_demo_rollout(mission: str, n_robots: int, episodes: int) -> Rollout:
