@@ -312,7 +312,9 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
     if variant_figures:
         lines += ["", "## Beyond the paper: variants", "",
                   "Final-policy returns per variant (one circle per evaluation; dashed: the demonstrations' mean), on "
-                  "the missions the paper could not imitate; the variants' trainer options are in `gail_trainer.experiment.grid.VARIANTS`.", ""]
+                  "the missions the paper could not imitate; the variants' trainer options are in `gail_trainer.experiment.grid.VARIANTS`. "
+                  "The `heading*` variants change the policy's input (`--observation`: the arena-frame heading, and a "
+                  "memory of the last coloured patch), not only the training: they are not the paper's observation.", ""]
         lines += [f"![{p.stem}](plots/{p.name})" for p in variant_figures]
     lines.append("")
     path = out / "REPORT.md"
