@@ -68,3 +68,25 @@ def test_demonstrations_of_another_observation_set_are_refused(tmp_path):
               progress=False)
     with pytest.raises(ValueError, match="observation: must be one of paper, heading, heading_patch"):
         _config(tmp_path, observation="gps")
+
+
+def _homing(local: np.ndarray, memory: bool) -> np.ndarray:
+    """A hand-written foraging policy on the extras: face the source (east) until the last patch was the
+    source, then the nest (west); turn at most what one control period achieves, drive when facing it."""
+    heading = np.arctan2(local[..., OBS_DIM + 1], local[..., OBS_DIM])
+    carrying = local[..., OBS_DIM + 3] > 0 if memory else np.zeros(heading.shape, dtype=bool)
+    err = np.angle(np.exp(1j * (np.where(carrying, np.pi, 0.0) - heading)))
+    return np.stack([np.where(np.abs(err) < 0.5, 0.31, 0.0), np.clip(err, -1.9, 1.9)], axis=-1)
+
+
+def test_the_heading_and_patch_memory_are_enough_to_forage_and_the_memory_is_needed():
+    from gail_trainer.rollouts import run_policy
+
+    arena, seeds = mission_arena("foraging"), range(6)
+    with_memory = run_policy(lambda local, _: _homing(local, True), arena=arena, seeds=seeds,
+                             observation="heading_patch").returns
+    heading_only = run_policy(lambda local, _: _homing(local, False), arena=arena, seeds=seeds,
+                              observation="heading_patch").returns
+    # the shipped demonstration collects 192; the best trivial policy on the paper's observation about 21
+    assert with_memory.mean() > 100, with_memory
+    assert heading_only.max() <= 3 * 10, heading_only  # each robot picks up once and never delivers
