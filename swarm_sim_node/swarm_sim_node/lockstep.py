@@ -28,14 +28,14 @@ import numpy as np
 from swarm_sim_node.arena import Arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.robot_model import OBS_DIM, OBS_LABELS
+from swarm_sim_node.observation_sets import colors_of
+from swarm_sim_node.robot_model import OBS_DIM
 
 OP_RESET, OP_STEP = 0, 1
 STATUS_OK, STATUS_ERROR = 0, 1
 REQUEST_HEADER = 3
 REPLY_HEADER = 4
 MAX_SEED = 2 ** 31
-_COLOR = slice(OBS_LABELS.index("ground_gray"), OBS_LABELS.index("ground_black") + 1)
 _FIELDS = ("obs", "pos", "speed", "theta")
 
 
@@ -59,7 +59,7 @@ class SimState:
     @property
     def color(self) -> np.ndarray:
         """Ground colour codes (E, N) uint8 (GRAY, WHITE, BLACK), from the observation's one-hot."""
-        return self.obs[..., _COLOR].argmax(-1).astype(np.uint8)
+        return colors_of(self.obs)
 
     @staticmethod
     def concat(states: list["SimState"]) -> "SimState":
