@@ -34,9 +34,9 @@ from ..config import TrainConfig
 
 SOURCES = ("scripted", "ppo")
 """Demonstration sources of the grid: the shipped (scripted) bags and PPO rollouts."""
-VARIANT_TARGETS = {"controlled_speed": SOURCES, "dispersion": SOURCES, "foraging": SOURCES,
-                   "aggregation": ("scripted",)}
-"""(mission, sources) the beyond-paper variants run on: what the paper could not imitate."""
+VARIANT_TARGETS = {"controlled_speed": SOURCES, "dispersion": SOURCES, "foraging": SOURCES, "aggregation": SOURCES}
+"""(mission, sources) the beyond-paper variants run on: what the paper could not imitate (and Aggregation from
+PPO demonstrations, which the paper imitated but that falls short of the best trivial policy's score here)."""
 ABLATION_TARGETS = {"aggregation": ("scripted",), "dispersion": ("scripted",)}
 """(mission, sources) of the feature-group ablation."""
 OBSERVATION_TARGETS = {"foraging": SOURCES}
