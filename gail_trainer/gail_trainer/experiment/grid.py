@@ -59,7 +59,6 @@ VARIANTS: dict[str, Variant] = {
     "long": Variant({"budget_factor": 3}, VARIANT_TARGETS),
     "long_bc": Variant({"budget_factor": 3, "bc_epochs": 20}, VARIANT_TARGETS),
     "longer_bc": Variant({"budget_factor": 10, "bc_epochs": 20}, VARIANT_TARGETS),
-    "long_bc_no_speed": Variant({"budget_factor": 3, "bc_epochs": 20, "disc_drop": ("speed",)}, VARIANT_TARGETS),
     **{f"no_{group}": Variant({"disc_drop": (group,)}, ABLATION_TARGETS)
        for group in ("speed", "grouping", "coverage", "visits", "travel")},
     "heading": Variant({"observation": "heading"}, OBSERVATION_TARGETS),
