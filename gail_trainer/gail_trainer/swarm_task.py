@@ -102,7 +102,6 @@ class SwarmTask:
         self.features = SwarmFeatures(n_envs=self.n_envs, n_robots=self.n_robots, bounds=bounds)
         self.reward = MissionReward(mission=mission, n_envs=self.n_envs, n_robots=self.n_robots)
         self.extras = LocalExtras(observation, (self.n_envs, self.n_robots))
-        self.observation = observation
         self.t = 0
         """Control steps taken in the current episode."""
 
@@ -141,6 +140,11 @@ class SwarmTask:
         if not self.extras.size:
             return state.obs
         return np.concatenate((state.obs, self.extras.update(state.theta, state.color)), axis=-1)
+
+    @property
+    def observation(self) -> str:
+        """The robots' observation set."""
+        return self.extras.observation
 
     @property
     def done(self) -> bool:

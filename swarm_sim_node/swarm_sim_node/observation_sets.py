@@ -80,7 +80,7 @@ class LocalExtras:
         self.observation = check_observation(observation)
         self.labels = OBSERVATIONS[observation]
         self.shape = tuple(int(s) for s in shape)
-        self._heading = needs_heading(observation)
+        self.needs_heading = needs_heading(observation)
         self._patch = PATCH_LABELS[0] in self.labels
         self.last_patch = np.full(self.shape, GRAY, dtype=np.uint8)
         """Colour code (E, N) of the last coloured patch each robot stood on (GRAY: none yet)."""
@@ -101,7 +101,7 @@ class LocalExtras:
             raise ValueError(f"color: need shape {self.shape}, got {color.shape}")
         self.last_patch = np.where(color != GRAY, color, self.last_patch).astype(np.uint8)
         parts = []
-        if self._heading:
+        if self.needs_heading:
             theta = np.asarray(theta, dtype=np.float64)
             if theta.shape != self.shape:
                 raise ValueError(f"theta: need shape {self.shape}, got {theta.shape}")

@@ -117,7 +117,7 @@ class ControllerCore:
             out.append("scan")
         if self.lidar_source == "poses":
             out += [f"pose of robot {r}" for r in self.robots]
-        elif self.arena is not None or self.obs.needs_heading:
+        elif self.arena is not None or self.obs.extras.needs_heading:
             out.append(f"pose of robot {self.robot}")
         if self.arena is None:
             out.append("ground_color")

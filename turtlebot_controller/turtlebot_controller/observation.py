@@ -16,7 +16,7 @@ import numpy as np
 
 from swarm_sim_node.arena import Arena, Shape
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.observation_sets import LocalExtras, needs_heading
+from swarm_sim_node.observation_sets import LocalExtras
 from swarm_sim_node.robot_model import BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, WHITE
 from swarm_sim_node.scan import sectors_from_scan
 
@@ -68,7 +68,6 @@ class LocalObservation:
         self.pose: tuple[float, float, float] | None = None
         self.scan_seen = False
         self.extras = LocalExtras(observation, (1, 1))
-        self.needs_heading = needs_heading(observation)
 
     def set_speed(self, v: float) -> None:
         """Forward speed (m/s) from odometry; non-finite readings are ignored."""
@@ -101,14 +100,17 @@ class LocalObservation:
         self.bumper = True
 
     def read(self) -> np.ndarray:
-        """The observation (10 + K,) float32; clears the bumper latch and updates the patch memory."""
+        """The observation (10 + K,) float32; clears the bumper latch and updates the patch memory.
+        ValueError if the set reads the heading and no pose has arrived."""
+        if self.extras.needs_heading and self.pose is None:
+            raise ValueError("observation: the policy reads the heading, but no pose of this robot has arrived")
         obs = np.zeros(OBS_DIM + self.extras.size, dtype=np.float32)
         obs[0] = self.speed
         obs[1:6] = self.sectors
         obs[6 + self.color] = 1.0
         obs[9] = float(self.bumper)
         if self.extras.size:
-            yaw = self.pose[2] if self.pose is not None else 0.0
+            yaw = self.pose[2] if self.pose is not None else 0.0  # unread unless the set needs the heading
             obs[OBS_DIM:] = self.extras.update(np.array([[yaw]]), np.array([[self.color]]))[0, 0]
         self.bumper = False
         return obs
