@@ -95,3 +95,37 @@ def test_fastdds_loads_the_localhost_profile_without_an_error(tmp_path):
                           env=env, capture_output=True, text=True, timeout=60)
     out = done.stdout + done.stderr
     assert done.returncode == 0 and "XMLPARSER" not in out and "Error" not in out, out
+
+
+PORT_SIZE_CHECK = textwrap.dedent("""
+    import os, re, rclpy
+    rclpy.init()
+    node = rclpy.create_node('port_check')
+    base = 7400 + 250 * int(os.environ['ROS_DOMAIN_ID'])
+    maps = open(f'/proc/{os.getpid()}/maps').read().splitlines()
+    ports = {line.split()[-1] for line in maps if re.search(r'/dev/shm/fastdds_port\\d+$', line)}
+    own = [p for p in ports if base <= int(p.rsplit('port', 1)[1]) < base + 250]
+    print(max(os.path.getsize(p) for p in own))
+""")
+"""Prints the size (bytes) of the largest shared-memory port of its domain that this participant maps."""
+
+
+def test_the_localhost_profile_enlarges_the_shared_memory_port_queue(tmp_path):
+    """Issue 10, item 7: a 512-message port overflowed within one tick at 100 robots; the profile's
+    4,096 must reach FastDDS, judged by the size of the participant's own port segments. Each run gets
+    a domain of its own outside the tests' 1-101 (discovery off), so no other participant made its ports."""
+    from swarmgail.ros_env import LOCALHOST_PROFILE, write_localhost_profile
+
+    default_queue = tmp_path / "default_queue.xml"
+    default_queue.write_text(LOCALHOST_PROFILE.replace("<port_queue_capacity>4096</port_queue_capacity>", ""))
+    assert default_queue.read_text() != LOCALHOST_PROFILE
+    sizes = []
+    for k, profile in enumerate((default_queue, write_localhost_profile(tmp_path / "profile.xml"))):
+        domain = 102 + 2 * (int(os.environ["ROS_DOMAIN_ID"]) % 24) + k
+        env = {**os.environ, "FASTDDS_DEFAULT_PROFILES_FILE": str(profile), "ROS_DOMAIN_ID": str(domain),
+               "ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}
+        done = subprocess.run([sys.executable, "-c", PORT_SIZE_CHECK], env=env, capture_output=True, text=True,
+                              timeout=60)
+        assert done.returncode == 0, done.stderr
+        sizes.append(int(done.stdout.split()[-1]))
+    assert sizes[1] > 2 * sizes[0], sizes

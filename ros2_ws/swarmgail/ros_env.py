@@ -40,6 +40,7 @@ LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
       <transport_descriptor>
         <transport_id>swarmgail_shm</transport_id>
         <type>SHM</type>
+        <port_queue_capacity>4096</port_queue_capacity>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="swarmgail_localhost" is_default_profile="true">
@@ -53,16 +54,24 @@ LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
     </participant>
     <data_writer profile_name="swarmgail_writer" is_default_profile="true">
       <times>
-        <heartbeat_period><sec>0</sec><nanosec>100000000</nanosec></heartbeat_period>
+        <heartbeat_period><sec>0</sec><nanosec>500000000</nanosec></heartbeat_period>
       </times>
     </data_writer>
   </profiles>
 </dds>
 """
-"""FastDDS profile: the default participant uses UDPv4 on the loopback interface and shared memory only,
-and reliable writers send a heartbeat every 0.1 s (FastDDS's default is 3 s): a sample that a busy
-reader's shared-memory queue dropped is asked for and resent at the next heartbeat, so at 3 s a
-repaired message reached the recorder up to 3-4 s late (100 robots recorded: 5 of 59,966)."""
+"""FastDDS profile: the default participant uses UDPv4 on the loopback interface and shared memory only;
+every shared-memory port queues up to 4,096 messages, and reliable writers send a heartbeat every 0.5 s.
+
+A participant's port holds every message sent to it until its receiving thread takes it; FastDDS's
+default of 512 is one 0.1 s tick at 100 robots (about 500 messages reach the recorder per tick), so a
+receiver descheduled for a moment dropped samples, which the reliable protocol then resent after the
+next heartbeat: late (FastDDS's default period, 3 s: repairs up to 4 s late) and at a cost (a 0.1 s
+period: the simulator's heartbeats and resends took a third of its CPU). 100 robots recorded for 30 s
+on 2 cores (``benchmarks/faults_load.py``, interleaved runs): with a 512 queue and a 0.1 s heartbeat
+1,284-1,361 stamped messages missing, lag up to 4.0 s, all 100 robots stopped for stale poses; with
+this profile none missing, lag at most 0.1 s, none stopped. A heartbeat of 0.5 s still repairs a
+sample lost to a longer stall within about half a second."""
 
 
 def localhost_profile_path() -> Path:

@@ -6,7 +6,7 @@ to a :class:`~swarm_sim_node.tap.Tap` (:attr:`BagRecorder.tap`) that no executor
 :meth:`BagRecorder.drain` waits on them and takes every queued message in one pass, since
 rclpy's executor spends several times the cost of recording a message on handling it. Spin loops call ``executor.spin_once`` for
 the recorder's own timers and session subscription and ``drain`` for the data
-(:func:`spin_recorder`). Like ``ros2 bag record`` the node
+(:func:`spin_recorder`: a turn every :data:`DRAIN_PERIOD` s when it spins alone). Like ``ros2 bag record`` the node
 subscribes to a topic once a publisher for it is discovered, with a QoS that
 matches every publisher (best effort if any publisher is best effort, transient
 local if all are, so latched topics are replayed to it), and stores the publishers'
@@ -58,7 +58,7 @@ from std_msgs.msg import String
 
 from swarm_sim_node.domain import ClockWatch, describe_owner, session_owner
 from swarm_sim_node.ros_messages import header_stamp_from_cdr
-from swarm_sim_node.tap import Tap, spin_once_with_tap
+from swarm_sim_node.tap import TAP_WAIT, Tap, spin_once_with_tap
 
 from . import topics as T
 from .errors import BagError
@@ -80,6 +80,14 @@ CLOCK_WAIT = 2.0
 ANSWER_TOPICS = frozenset({T.COMMAND_STATUS})
 """Topics offered transient local so that a client finds its own late answer, but recorded volatile: the
 bag holds the answers to what was sent while it recorded, not those of earlier commands."""
+DRAIN_PERIOD = 0.1
+"""Seconds (wall) between two takes of the recorded topics' queued messages when the recorder spins alone
+(``swarmgail record``, the browser tool's recordings).
+
+A message's log time comes from its DDS reception time, so waiting costs no accuracy, and each take
+is cheaper in bulk: a wait on 500 subscriptions and a turn of the executor cost as much as taking 100
+messages; drained as they came (40-50 turns a second), they were a third of the recorder's CPU at 100
+robots. The subscriptions keep ``DEPTH`` messages each, one or two per period."""
 SESSION_CLOCK_WAIT = 30.0
 """Seconds (wall) the "auto" clock waits for the first /clock message when the session is a simulation's."""
 SESSION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -479,13 +487,15 @@ class ProgressTicker:
 
 
 def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
-                  progress=None, progress_period: float = 5.0) -> dict[str, Any]:
+                  progress=None, progress_period: float = 5.0, period: float | None = None) -> dict[str, Any]:
     """Spin until the recorder finishes or a signal stops it, close the bag and return its metadata.
 
     SIGINT and SIGTERM (rclpy's handlers) end the spin; the bag is then closed with its
     summary and metadata.yaml while further signals are blocked. After ``duration`` the
     node spins ``grace`` more seconds so messages in flight are kept. ``progress(text)``
     is called every ``progress_period`` wall seconds with :meth:`BagRecorder.progress`.
+    Each turn lasts at least ``period`` wall seconds (default :data:`DRAIN_PERIOD` with the
+    recorder's own executor, 0 with a given one, whose other nodes may not wait).
     Raises :class:`BagError` when the recorder failed or was stopped before it started.
     """
     import signal
@@ -496,15 +506,24 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
     executor = executor or SingleThreadedExecutor(context=recorder.context)
     if own:
         executor.add_node(recorder)
+    period = (DRAIN_PERIOD if own else 0.0) if period is None else period
+
+    def turn() -> None:
+        start = time.monotonic()
+        spin_once_with_tap(executor, recorder.tap, 0.0 if period > 0 else TAP_WAIT)
+        rest = period - (time.monotonic() - start)
+        if rest > 0:
+            time.sleep(rest)
+
     info = None
     ticker = ProgressTicker(progress, progress_period)
     try:
         while not recorder.finished:
-            spin_once_with_tap(executor, recorder.tap)
+            turn()
             ticker.tick(recorder.progress)
         end = time.monotonic() + grace
         while recorder.started and time.monotonic() < end:
-            spin_once_with_tap(executor, recorder.tap)
+            turn()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:

@@ -38,50 +38,61 @@ class Tap:
     def __init__(self, owner: Node):
         self.context = owner.context
         self.node = Node(f"{owner.get_name()}_tap", context=self.context)
-        self._subs: list[tuple[Any, Callable, bool]] = []
+        self._handles: list[Any] = []
+        self._readers: dict[int, tuple[Any, Any, Callable, bool]] = {}
+        """By subscription handle pointer: (handle, message type, callback, with_info)."""
+        self._wait_set = None
 
     def subscribe(self, msg_type, topic: str, callback: Callable, qos: QoSProfile | int, *,
                   with_info: bool = False):
         """Subscribe to ``topic``; ``callback(data)`` (or ``callback(data, info)``) gets each message's
         CDR bytes (and rmw's message info dict). Returns the rclpy Subscription."""
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
-        self._subs.append((sub, callback, with_info))
+        self._handles.append(sub.handle)
+        self._readers[sub.handle.pointer] = (sub.handle, sub.msg_type, callback, with_info)
+        self._wait_set = None
         return sub
 
     def drain(self, timeout: float = 0.0) -> int:
         """Wait up to ``timeout`` s for a message on any subscription, then take every queued message
-        of the ready ones; returns how many. Raises ``ExternalShutdownException`` once the context
-        is shut down, as ``spin_once`` does."""
+        of the ready ones (in subscription order); returns how many. Raises ``ExternalShutdownException``
+        once the context is shut down, as ``spin_once`` does.
+
+        The wait set is built once and refilled for each wait, and only the ready subscriptions are
+        visited: at 500 subscriptions, building it and scanning every subscription for readiness
+        cost the recorder more than taking its messages."""
         if not self.context.ok():
             raise ExternalShutdownException()
-        subs = self._subs
-        if not subs:
+        handles = self._handles
+        if not handles:
             if timeout > 0:
                 time.sleep(timeout)
             return 0
         with self.context.handle:
-            wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.context.handle)
+            if self._wait_set is None:
+                self._wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, self.context.handle)
+            wait_set = self._wait_set
             wait_set.clear_entities()
-            for sub, _, _ in subs:
-                wait_set.add_subscription(sub.handle)
+            for handle in handles:
+                wait_set.add_subscription(handle)
             wait_set.wait(int(timeout * 1e9))
             ready = wait_set.get_ready_entities("subscription")
         if not self.context.ok():
             raise ExternalShutdownException()
         n = 0
-        for sub, callback, with_info in subs:
-            if sub.handle.pointer in ready:
-                handle, msg_type = sub.handle, sub.msg_type
-                while (taken := handle.take_message(msg_type, True)) is not None:
-                    if with_info:
-                        callback(*taken)
-                    else:
-                        callback(taken[0])
-                    n += 1
+        readers = self._readers
+        for pointer in ready:
+            handle, msg_type, callback, with_info = readers[pointer]
+            while (taken := handle.take_message(msg_type, True)) is not None:
+                if with_info:
+                    callback(*taken)
+                else:
+                    callback(taken[0])
+                n += 1
         return n
 
     def destroy(self) -> None:
-        self._subs = []
+        self._handles, self._readers, self._wait_set = [], {}, None
         self.node.destroy_node()
 
 

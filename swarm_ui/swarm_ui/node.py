@@ -57,7 +57,7 @@ from swarm_sim_node.qos import COMMAND_QOS, subscription_events
 from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, robot_poses_of, stamp_to_ns
 from swarm_sim_node.spin import run_node
 from swarm_bags.errors import BagError
-from swarm_bags.recorder_node import SESSION_QOS, BagRecorder
+from swarm_bags.recorder_node import DRAIN_PERIOD, SESSION_QOS, BagRecorder
 from swarm_bags.session import Session
 from swarm_bags.topics import SESSION
 
@@ -73,8 +73,6 @@ SERVICE_TIMEOUT = 10.0
 """Wall seconds to wait for a service of the simulator nodes."""
 RECORD_GRACE = 0.3
 """Wall seconds the recorder keeps taking messages in flight after a stop request."""
-RECORD_DRAIN_PERIOD = 0.02
-"""Wall seconds between the recorder's takes of its topics' queued messages (:meth:`BagRecorder.drain`)."""
 STATUS_LOG = 20
 """Command-status answers repeated to a page that connects."""
 
@@ -340,7 +338,7 @@ class SwarmUiNode(Node):
         self.recorder = BagRecorder(out=out, session=self._recording_session(), context=self.context,
                                     node_name="swarm_ui_recorder")
         self.executor.add_node(self.recorder)
-        self._drain_timer = self.create_timer(RECORD_DRAIN_PERIOD, lambda: self.recorder and self.recorder.drain())
+        self._drain_timer = self.create_timer(DRAIN_PERIOD, lambda: self.recorder and self.recorder.drain())
         self._recording = {"name": message["name"], "path": str(out), "state": "starting"}
         return f"recording into {out}", {"path": str(out)}
 
