@@ -1,8 +1,9 @@
 """Fault injection under load: record 100 simulated robots for 30 s and count what the bag lost.
 
 :func:`recording_under_load` runs ``swarmgail sim --robots N --arena crowd.json`` (the
-simulator, behaviours and aggregator nodes, real time) and ``swarmgail record
---duration S`` beside it in a private ROS domain, then judges the bag by its own
+simulator, behaviours and aggregator nodes, real time) and, once the sim reports rewards
+(every node up, as a user would start recording), ``swarmgail record --duration S`` beside
+it in a private ROS domain, then judges the bag by its own
 stamps (:func:`swarm_bags.stamps.stamp_report`): stamped odometry and pose messages
 missing (goal 0) and recording lag, the bag's log time minus the header stamp (goal
 under 0.2 s). It also counts the robots the behaviours node commanded to stand still
@@ -28,6 +29,8 @@ from swarm_sim_node.workspace import ARENA_DIR
 ARENA = ARENA_DIR / "crowd.json"
 START_TIMEOUT = 90.0
 STALE_WARNING = re.compile(r"robot_(\d+): no pose for")
+SIM_RUNNING = " | RTF "
+"""In ``swarmgail sim``'s status line, printed once rewards flow (every node is up)."""
 
 
 def _children(pid: int) -> list[int]:
@@ -93,18 +96,26 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     work = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="faults-load-"))
     logs, bag_dir = work / f"logs_{robots}", work / f"bag_{robots}"
     swarmgail = [str(swarmgail or Path(sys.executable).with_name("swarmgail"))]
-    sim = subprocess.Popen([*swarmgail, "sim", "--robots", str(robots), "--arena", str(ARENA), "--log-dir", str(logs),
-                            "--status-period", "5", "--ui-port", "0"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                           text=True)
+    work.mkdir(parents=True, exist_ok=True)
+    sim_out = work / f"sim_{robots}.out"
+    with open(sim_out, "w") as out:
+        sim = subprocess.Popen([*swarmgail, "sim", "--robots", str(robots), "--arena", str(ARENA), "--log-dir",
+                                str(logs), "--status-period", "5", "--ui-port", "0"], env=env,
+                               stdout=out, stderr=subprocess.STDOUT)
     rec = None
     try:
+        deadline = time.monotonic() + START_TIMEOUT
+        while SIM_RUNNING not in sim_out.read_text(errors="replace"):  # the user starts recording a running sim
+            if sim.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"the simulation did not start: {sim_out.read_text(errors='replace')[-2000:]}")
+            time.sleep(0.2)
         rec = subprocess.Popen([*swarmgail, "record", "--out", str(bag_dir), "--duration", str(seconds)], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         deadline = time.monotonic() + START_TIMEOUT
         while not bag_dir.exists():
             if rec.poll() is not None or sim.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"the recording did not start: {rec.stdout.read() if rec.poll() is not None else ''}"
-                                   f"{sim.stderr.read() if sim.poll() is not None else ''}")
+                                   f"{sim_out.read_text(errors='replace')[-2000:] if sim.poll() is not None else ''}")
             time.sleep(0.1)
         pids = {p: _name(p) for p in _children(sim.pid)} | {rec.pid: "recorder"}
         cpu0 = {p: _cpu_seconds(p) for p in pids}
@@ -125,6 +136,8 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
         _stop(sim)
     bag = read_bag(bag_dir)
     report = stamp_report(bag)
+    if report.expected == 0:
+        raise RuntimeError(f"{bag_dir} holds no stamped robot message: the recorder found no robot topics")
     sim_seconds = (bag.messages[-1].log_time - bag.messages[0].log_time) * 1e-9
     cpu = {pids[p]: round(c / sim_seconds, 3) for p, c in used.items()}
     log = logs / "swarm_behaviors.log"

@@ -3,13 +3,16 @@
 What "equal" means over real-time DDS: the aggregator samples its inputs by message
 *stamp* (the latest pose and odometry stamped at or before each control tick), so its
 output depends only on which states the simulator published, never on delivery timing.
-The test makes that state sequence known: with the simulator paused it resets the
-aggregator, respawns the robots from a seed and gives every robot a constant command
-(the watchdog is disabled for the module), then resumes. The same seed and commands in
+The test makes that state sequence known: with the simulator paused it respawns the
+robots from a seed, starts the aggregator's episode at the respawned state's stamp (so no
+message of the old state counts, however late it comes) and gives every robot a constant
+command (the watchdog is disabled for the module), then resumes. The same seed and commands in
 an in-process :class:`SwarmSim` with :class:`SwarmFeatures` and :class:`MissionReward`
 must give bit-identical features (as float32, the wire type) and rewards, whether the
 aggregator reads the per-robot pose topics or the simulator's ``/swarm/poses`` array.
 """
+import re
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, Twist
@@ -28,6 +31,7 @@ ROBOTS = 3
 MISSION = "foraging"
 SEED = 21
 TICKS = 15
+RESET_AT = re.compile(r"respawned with seed \d+ in arena .* at t=([\d.]+) s")
 COMMANDS = np.array([[0.25, -0.43], [0.3, 0.21], [0.3, -0.53]])
 """Constant (v, w) per robot: arcs over several coverage cells, one of them over the black source twice."""
 
@@ -75,19 +79,17 @@ def in_process(ticks: int) -> tuple[np.ndarray, np.ndarray]:
 
 def test_features_on_the_topic_equal_the_in_process_core_on_the_same_seed(system):
     probe = system
-    reply = probe.call("/swarm_sim/pause", Trigger)
+    assert probe.call("/swarm_sim/pause", Trigger).success
+    assert probe.set_parameters("swarm_sim", {"seed": SEED})[0].successful
+    reply = probe.call("/swarm_sim/reset", Trigger)
     assert reply.success
-    paused_ns = round(float(reply.message.removeprefix("paused at t=").removesuffix(" s")) * 10) * 100_000_000
-    # the sim's last sensor messages, sent before its reply, have reached this node (and so, sent at
-    # the same time to it, the aggregator) before the aggregator restarts
-    wait_until(lambda: all(probe.received(f"/vicon/robot_{i}/robot_{i}")
-                           and probe.received(f"/vicon/robot_{i}/robot_{i}")[-1] >= paused_ns for i in range(ROBOTS)),
-               60, "the poses stamped at the pause")
+    start = float(RESET_AT.search(reply.message).group(1))
+    # the episode starts at the respawned state's stamp: the aggregator ignores every message stamped
+    # earlier, however late it comes (the paused simulator republishes its old state every second)
+    assert probe.set_parameters("feature_aggregator", {"episode_start": start})[0].successful
     assert probe.call("/feature_aggregator/reset", Trigger).success
     probe.clear("/swarm/features")
     probe.clear("/swarm/reward")
-    assert probe.set_parameters("swarm_sim", {"seed": SEED})[0].successful
-    assert probe.call("/swarm_sim/reset", Trigger).success
     pubs = [probe.publisher(f"/robot_{i}/cmd_vel", Twist) for i in range(ROBOTS)]
     for pub, (v, w) in zip(pubs, COMMANDS):
         msg = Twist()
@@ -95,6 +97,8 @@ def test_features_on_the_topic_equal_the_in_process_core_on_the_same_seed(system
         pub.publish(msg)
     for pub in pubs:  # every command is in the simulator's queue, so handled before the resume request
         assert pub.wait_for_all_acked(Duration(seconds=60))
+    # the first tick, the respawned state, is complete once the paused simulator republishes it
+    wait_until(lambda: len(probe.received("/swarm/reward")) >= 1, 60, "the respawned state's features")
     assert probe.call("/swarm_sim/resume", Trigger).success
     wait_until(lambda: len(probe.received("/swarm/reward")) >= TICKS, 60, f"{TICKS} feature vectors")
 

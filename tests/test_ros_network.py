@@ -97,35 +97,41 @@ def test_fastdds_loads_the_localhost_profile_without_an_error(tmp_path):
     assert done.returncode == 0 and "XMLPARSER" not in out and "Error" not in out, out
 
 
-PORT_SIZE_CHECK = textwrap.dedent("""
+SHM_SIZE_CHECK = textwrap.dedent("""
     import os, re, rclpy
     rclpy.init()
-    node = rclpy.create_node('port_check')
+    node = rclpy.create_node('shm_check')
     base = 7400 + 250 * int(os.environ['ROS_DOMAIN_ID'])
-    maps = open(f'/proc/{os.getpid()}/maps').read().splitlines()
-    ports = {line.split()[-1] for line in maps if re.search(r'/dev/shm/fastdds_port\\d+$', line)}
-    own = [p for p in ports if base <= int(p.rsplit('port', 1)[1]) < base + 250]
-    print(max(os.path.getsize(p) for p in own))
+    maps = {line.split()[-1] for line in open(f'/proc/{os.getpid()}/maps').read().splitlines()}
+    ports = [p for p in maps if re.fullmatch(r'/dev/shm/fastdds_port\\d+', p)
+             and base <= int(p.rsplit('port', 1)[1]) < base + 250]
+    segments = [p for p in maps if re.fullmatch(r'/dev/shm/fastdds_[0-9a-f]{16}', p)]
+    print(max(map(os.path.getsize, ports)), max(map(os.path.getsize, segments)))
 """)
-"""Prints the size (bytes) of the largest shared-memory port of its domain that this participant maps."""
+"""Prints the sizes (bytes) of the largest shared-memory port of its domain and the largest segment that
+this participant maps (with discovery off, its own)."""
 
 
-def test_the_localhost_profile_enlarges_the_shared_memory_port_queue(tmp_path):
-    """Issue 10, item 7: a 512-message port overflowed within one tick at 100 robots; the profile's
-    4,096 must reach FastDDS, judged by the size of the participant's own port segments. Each run gets
-    a domain of its own outside the tests' 1-101 (discovery off), so no other participant made its ports."""
+def test_the_localhost_profile_enlarges_the_shared_memory_ports_and_segment(tmp_path):
+    """Issue 10, item 7: at 100 robots a 512-message port and a 512 KiB segment overflowed within a tick;
+    the profile's 4,096 messages and 4 MiB must reach FastDDS, judged by the sizes of the participant's
+    own port and segment files. Each run gets a domain of its own outside the tests' 1-101, with
+    discovery off, so no other participant made them."""
     from swarmgail.ros_env import LOCALHOST_PROFILE, write_localhost_profile
 
-    default_queue = tmp_path / "default_queue.xml"
-    default_queue.write_text(LOCALHOST_PROFILE.replace("<port_queue_capacity>4096</port_queue_capacity>", ""))
-    assert default_queue.read_text() != LOCALHOST_PROFILE
+    defaults = tmp_path / "defaults.xml"
+    defaults.write_text(LOCALHOST_PROFILE.replace("<port_queue_capacity>4096</port_queue_capacity>", "")
+                        .replace("<segment_size>4194304</segment_size>", ""))
+    assert "port_queue_capacity" not in defaults.read_text() and "segment_size" not in defaults.read_text()
     sizes = []
-    for k, profile in enumerate((default_queue, write_localhost_profile(tmp_path / "profile.xml"))):
+    for k, profile in enumerate((defaults, write_localhost_profile(tmp_path / "profile.xml"))):
         domain = 102 + 2 * (int(os.environ["ROS_DOMAIN_ID"]) % 24) + k
         env = {**os.environ, "FASTDDS_DEFAULT_PROFILES_FILE": str(profile), "ROS_DOMAIN_ID": str(domain),
                "ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"}
-        done = subprocess.run([sys.executable, "-c", PORT_SIZE_CHECK], env=env, capture_output=True, text=True,
+        done = subprocess.run([sys.executable, "-c", SHM_SIZE_CHECK], env=env, capture_output=True, text=True,
                               timeout=60)
         assert done.returncode == 0, done.stderr
-        sizes.append(int(done.stdout.split()[-1]))
-    assert sizes[1] > 2 * sizes[0], sizes
+        sizes.append([int(v) for v in done.stdout.split()[-2:]])
+    (default_port, default_segment), (port, segment) = sizes
+    assert port > 2 * default_port, sizes
+    assert default_segment < 1 << 20 and segment >= 4 << 20, sizes

@@ -40,6 +40,7 @@ LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
       <transport_descriptor>
         <transport_id>swarmgail_shm</transport_id>
         <type>SHM</type>
+        <segment_size>4194304</segment_size>
         <port_queue_capacity>4096</port_queue_capacity>
       </transport_descriptor>
     </transport_descriptors>
@@ -61,17 +62,18 @@ LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 </dds>
 """
 """FastDDS profile: the default participant uses UDPv4 on the loopback interface and shared memory only;
-every shared-memory port queues up to 4,096 messages, and reliable writers send a heartbeat every 0.5 s.
+its shared-memory segment holds 4 MiB and its port queues 4,096 messages, and reliable writers send a
+heartbeat every 0.5 s.
 
-A participant's port holds every message sent to it until its receiving thread takes it; FastDDS's
-default of 512 is one 0.1 s tick at 100 robots (about 500 messages reach the recorder per tick), so a
-receiver descheduled for a moment dropped samples, which the reliable protocol then resent after the
-next heartbeat: late (FastDDS's default period, 3 s: repairs up to 4 s late) and at a cost (a 0.1 s
-period: the simulator's heartbeats and resends took a third of its CPU). 100 robots recorded for 30 s
-on 2 cores (``benchmarks/faults_load.py``, interleaved runs): with a 512 queue and a 0.1 s heartbeat
-1,284-1,361 stamped messages missing, lag up to 4.0 s, all 100 robots stopped for stale poses; with
-this profile none missing, lag at most 0.1 s, none stopped. A heartbeat of 0.5 s still repairs a
-sample lost to a longer stall within about half a second."""
+At 100 robots about 500 messages a tick (0.1 s) reach the recorder. FastDDS's defaults, a
+512-message port and a 512 KiB segment, then overflowed whenever a receiver was descheduled for
+a moment (its port filled, or a sender reused buffers not yet read: "Buffer is being invalidated,
+segment_size may be insufficient"), and the reliable protocol resent what was lost after the next
+heartbeat: late (FastDDS's default period, 3 s: up to 4 s late) and at a price (with 0.1 s
+heartbeats the simulator's resend and event threads took 0.36 of its 0.76 cores, and the five
+processes together needed more than the machine's 2 cores). Measured with
+``benchmarks/faults_load.py`` (100 robots recorded 30 s on 2 cores, interleaved runs): see
+ros2_ws/README.md ("Networking")."""
 
 
 def localhost_profile_path() -> Path:

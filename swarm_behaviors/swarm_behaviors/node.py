@@ -10,8 +10,8 @@ geometry_msgs/PoseArray instead) and bumper
 (``bumper_topic``, std_msgs/Bool, default ``/robot_{i}/bumper``); nothing else, so it
 drives real robots as it drives the simulator. Every ``1 / rate`` seconds it runs
 :meth:`SwarmBehaviors.act` on the latest poses and the bumper contacts received since
-the previous step, and publishes each robot's command on ``cmd_vel_topic``
-(geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stamped``). Until every robot
+the previous step (taken then, from a :class:`~swarm_sim_node.tap.Tap`), and publishes
+each robot's command on ``cmd_vel_topic`` (geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stamped``). Until every robot
 has reported a pose it commands everyone to stand still; a robot whose pose is older
 than ``pose_timeout`` seconds is commanded to stand still (with a warning). Poses are
 read from their CDR bytes (:func:`~swarm_sim_node.ros_messages.pose_stamped_of`, about
@@ -63,6 +63,7 @@ from geometry_msgs.msg import PoseArray, PoseStamped, Twist, TwistStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
@@ -74,6 +75,7 @@ from swarm_sim_node.qos import COMMAND_QOS, STATUS_QOS, publisher_events, subscr
 from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
 from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, robot_poses_of
 from swarm_sim_node.spin import run_node
+from swarm_sim_node.tap import Tap
 
 NODE_NAME = "swarm_behaviors"
 READ_ONLY = ParameterDescriptor(read_only=True)
@@ -125,8 +127,11 @@ class SwarmBehaviorsNode(Node):
                 self.create_subscription(PoseStamped, topics.robot_topic(p["pose_topic"], i),
                                          lambda m, i=i: self._on_pose(i, m), qos,
                                          event_callbacks=subscription_events(i), raw=True)
-            self.create_subscription(Bool, topics.robot_topic(p["bumper_topic"], i),
-                                     lambda m, i=i: self._on_bumper(i, m), qos, event_callbacks=subscription_events(i))
+        self._bumpers = Tap(self)
+        """The robots' bumper subscriptions, taken at each control step (:meth:`_on_timer`)."""
+        for i in range(n):
+            self._bumpers.subscribe(Bool, topics.robot_topic(p["bumper_topic"], i),
+                                    lambda data, i=i: self._on_bumper(i, deserialize_message(data, Bool)), qos)
         self._command_sub = self.create_subscription(String, topics.COMMAND, self._on_command, COMMAND_QOS)
         self._beacons_sub = self.create_subscription(String, topics.BEACONS, self._on_beacons, COMMAND_QOS)
         self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, STATUS_QOS)
@@ -235,7 +240,12 @@ class SwarmBehaviorsNode(Node):
 
     # ------------------------------------------------------------ acting
 
+    def destroy_node(self) -> None:
+        self._bumpers.destroy()
+        super().destroy_node()
+
     def _on_timer(self) -> None:
+        self._bumpers.drain()
         now = self.get_clock().now().nanoseconds
         n = self.n_robots
         if (self._pose_ns < 0).any():

@@ -17,7 +17,9 @@ physics steps since the node started and never runs backwards (a reset restarts 
 episode, not the clock).
 
 Subscribes ``/robot_i/cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
-``cmd_vel_stamped``). The engine clamps commands to the robot's limits and turns a
+``cmd_vel_stamped``), taking every queued command at the start of each physics step
+(:class:`~swarm_sim_node.tap.Tap`: at 100 robots the executor's handling of 1,000 commands a
+second cost more than the physics). The engine clamps commands to the robot's limits and turns a
 non-finite one into a stop; the node logs a warning naming the robot (at most one per
 robot every ``warn_period`` wall seconds). A robot whose last command is older than
 ``cmd_timeout`` simulated seconds stops, like a Create 3 base (the boundary, in physics
@@ -56,7 +58,7 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, UInt8
@@ -67,11 +69,12 @@ from swarm_sim_node.arena import Arena, ArenaError, load_arena
 from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.qos import publisher_events, subscription_events
+from swarm_sim_node.qos import publisher_events
 from swarm_sim_node.robot_model import V_MAX, W_MAX
 from swarm_sim_node.ros_messages import pose_array_cdr, seconds_to_ns, split_ns, yaw_to_quaternion
 from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, arena_segments, beam_angles, cast_scan, cast_walls
 from swarm_sim_node.spin import run_node
+from swarm_sim_node.tap import Tap
 from swarm_sim_node.watchdog import CommandWatchdog
 
 NODE_NAME = "swarm_sim"
@@ -227,10 +230,12 @@ class SwarmSimNode(Node):
         self._bool_data = tuple(serialize_message(Bool(data=b)) for b in (False, True))
         self._color_data = tuple(serialize_message(UInt8(data=c)) for c in range(256))
         msg_type = TwistStamped if stamped else Twist
+        self._commands = Tap(self)
+        """The robots' cmd_vel subscriptions, taken at the start of every physics step (:meth:`_on_step`)."""
         for i in range(n):
-            self.create_subscription(msg_type, topics.robot_topic(topics.CMD_VEL, i),
-                                     lambda msg, i=i: self._on_cmd_vel(i, msg.twist if stamped else msg), depth,
-                                     event_callbacks=subscription_events(i))
+            self._commands.subscribe(
+                msg_type, topics.robot_topic(topics.CMD_VEL, i),
+                lambda data, i=i: self._on_cmd_vel(i, _twist(deserialize_message(data, msg_type))), depth)
 
     def _start_timer(self, rate_factor: float) -> None:
         """(Re)start the stepping timer: one physics step per ``physics_dt / rate_factor`` wall seconds."""
@@ -261,7 +266,12 @@ class SwarmSimNode(Node):
             self._last_warning[i, kind] = now
             self.get_logger().warning(f"robot_{i}: {text}")
 
+    def destroy_node(self) -> None:
+        self._commands.destroy()
+        super().destroy_node()
+
     def _on_step(self) -> None:
+        self._commands.drain()
         if self.paused:
             return
         self.sim.set_command(self._watchdog.commands(self.steps)[None])
@@ -323,6 +333,7 @@ class SwarmSimNode(Node):
     # ------------------------------------------------------------ services
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._commands.drain()  # commands sent before the reset are forgotten with the old episode
         path = self.get_parameter("arena_file").value
         seed = self.get_parameter("seed").value
         if seed == self._seed:
@@ -354,6 +365,10 @@ class SwarmSimNode(Node):
         self.paused = False
         response.success, response.message = True, f"running from t={self.clock_ns / 1e9:.3f} s"
         return response
+
+
+def _twist(msg: Twist | TwistStamped) -> Twist:
+    return msg.twist if isinstance(msg, TwistStamped) else msg
 
 
 def _set_ranges(scan: LaserScan, values) -> None:

@@ -5,14 +5,17 @@ a small callback on doing so (it rebuilds its wait set over every entity, makes 
 checks the callback group). A node with a subscription per robot receives, at 100
 robots and 10 Hz, thousands of messages a second, and that overhead alone then costs
 more than half a core (profiled with py-spy: 80 % of the recorder's time at 100 robots;
-the recorder with a tap used 0.49 instead of 0.61 cores. The aggregator, behaviours and UI
-nodes, with 100-200 subscriptions and timers to serve, showed no measurable gain and
-keep the executor). A :class:`Tap` holds such subscriptions on a second node of the same
-context that no executor spins; :meth:`Tap.drain` waits on them once and takes every
-queued message of every ready one, calling its callback with the raw CDR bytes.
+the recorder with a tap used 0.49 instead of 0.61 cores). A :class:`Tap` holds such
+subscriptions on a second node of the same context that no executor spins; :meth:`Tap.drain`
+waits on them once and takes every queued message of every ready one, calling its callback
+with the raw CDR bytes.
 
-The owner's spin loop alternates ``executor.spin_once(timeout_sec=0)`` (its timers,
-services and other subscriptions) with ``tap.drain(timeout)``: :func:`spin_once_with_tap`.
+Two ways to use one: a node that acts on a timer takes its inputs there, with ``drain()``
+(no wait) at the start of each step (the simulator's cmd_vel, the behaviours node's
+bumpers); a node that records everything alternates ``executor.spin_once(timeout_sec=0)``
+(its timers, services and other subscriptions) with ``tap.drain(timeout)``:
+:func:`spin_once_with_tap` (the recorder). The aggregator keeps the executor: it publishes a
+tick's features as soon as the tick's last message arrives.
 Each topic's messages keep their order; one thread runs everything, so a callback never
 runs concurrently with another. Tap subscriptions have no QoS event callbacks.
 """
