@@ -487,15 +487,15 @@ class ProgressTicker:
 
 
 def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
-                  progress=None, progress_period: float = 5.0, period: float | None = None) -> dict[str, Any]:
+                  progress=None, progress_period: float = 5.0) -> dict[str, Any]:
     """Spin until the recorder finishes or a signal stops it, close the bag and return its metadata.
 
     SIGINT and SIGTERM (rclpy's handlers) end the spin; the bag is then closed with its
     summary and metadata.yaml while further signals are blocked. After ``duration`` the
     node spins ``grace`` more seconds so messages in flight are kept. ``progress(text)``
     is called every ``progress_period`` wall seconds with :meth:`BagRecorder.progress`.
-    Each turn lasts at least ``period`` wall seconds (default :data:`DRAIN_PERIOD` with the
-    recorder's own executor, 0 with a given one, whose other nodes may not wait).
+    With its own executor each turn lasts at least :data:`DRAIN_PERIOD` wall seconds; a given
+    executor is spun without pause (its other nodes may not wait).
     Raises :class:`BagError` when the recorder failed or was stopped before it started.
     """
     import signal
@@ -506,7 +506,7 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
     executor = executor or SingleThreadedExecutor(context=recorder.context)
     if own:
         executor.add_node(recorder)
-    period = (DRAIN_PERIOD if own else 0.0) if period is None else period
+    period = DRAIN_PERIOD if own else 0.0
 
     def turn() -> None:
         start = time.monotonic()

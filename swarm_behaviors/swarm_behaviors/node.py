@@ -11,8 +11,9 @@ geometry_msgs/PoseArray instead) and bumper
 drives real robots as it drives the simulator. Every ``1 / rate`` seconds it runs
 :meth:`SwarmBehaviors.act` on the latest poses and the bumper contacts received since
 the previous step (taken then, from a :class:`~swarm_sim_node.tap.Tap`), and publishes
-each robot's command on ``cmd_vel_topic`` (geometry_msgs/Twist, or TwistStamped with ``cmd_vel_stamped``). Until every robot
-has reported a pose it commands everyone to stand still; a robot whose pose is older
+each robot's command on ``cmd_vel_topic`` (geometry_msgs/Twist, or TwistStamped with
+``cmd_vel_stamped``). Until every robot has reported a pose it commands everyone to stand
+still; a robot whose pose is older
 than ``pose_timeout`` seconds is commanded to stand still (with a warning). Poses are
 read from their CDR bytes (:func:`~swarm_sim_node.ros_messages.pose_stamped_of`, about
 30 times cheaper than deserialising a PoseStamped).

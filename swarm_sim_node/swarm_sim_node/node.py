@@ -232,10 +232,13 @@ class SwarmSimNode(Node):
         msg_type = TwistStamped if stamped else Twist
         self._commands = Tap(self)
         """The robots' cmd_vel subscriptions, taken at the start of every physics step (:meth:`_on_step`)."""
+        def twist_of(data: bytes) -> Twist:
+            msg = deserialize_message(data, msg_type)
+            return msg.twist if stamped else msg
+
         for i in range(n):
-            self._commands.subscribe(
-                msg_type, topics.robot_topic(topics.CMD_VEL, i),
-                lambda data, i=i: self._on_cmd_vel(i, _twist(deserialize_message(data, msg_type))), depth)
+            self._commands.subscribe(msg_type, topics.robot_topic(topics.CMD_VEL, i),
+                                     lambda data, i=i: self._on_cmd_vel(i, twist_of(data)), depth)
 
     def _start_timer(self, rate_factor: float) -> None:
         """(Re)start the stepping timer: one physics step per ``physics_dt / rate_factor`` wall seconds."""
@@ -365,10 +368,6 @@ class SwarmSimNode(Node):
         self.paused = False
         response.success, response.message = True, f"running from t={self.clock_ns / 1e9:.3f} s"
         return response
-
-
-def _twist(msg: Twist | TwistStamped) -> Twist:
-    return msg.twist if isinstance(msg, TwistStamped) else msg
 
 
 def _set_ranges(scan: LaserScan, values) -> None:

@@ -41,9 +41,8 @@ class Tap:
     def __init__(self, owner: Node):
         self.context = owner.context
         self.node = Node(f"{owner.get_name()}_tap", context=self.context)
-        self._handles: list[Any] = []
         self._readers: dict[int, tuple[Any, Any, Callable, bool]] = {}
-        """By subscription handle pointer: (handle, message type, callback, with_info)."""
+        """By subscription handle pointer, in subscription order: (handle, message type, callback, with_info)."""
         self._wait_set = None
 
     def subscribe(self, msg_type, topic: str, callback: Callable, qos: QoSProfile | int, *,
@@ -51,7 +50,6 @@ class Tap:
         """Subscribe to ``topic``; ``callback(data)`` (or ``callback(data, info)``) gets each message's
         CDR bytes (and rmw's message info dict). Returns the rclpy Subscription."""
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
-        self._handles.append(sub.handle)
         self._readers[sub.handle.pointer] = (sub.handle, sub.msg_type, callback, with_info)
         self._wait_set = None
         return sub
@@ -66,24 +64,23 @@ class Tap:
         cost the recorder more than taking its messages."""
         if not self.context.ok():
             raise ExternalShutdownException()
-        handles = self._handles
-        if not handles:
+        readers = self._readers
+        if not readers:
             if timeout > 0:
                 time.sleep(timeout)
             return 0
         with self.context.handle:
             if self._wait_set is None:
-                self._wait_set = _rclpy.WaitSet(len(handles), 0, 0, 0, 0, 0, self.context.handle)
+                self._wait_set = _rclpy.WaitSet(len(readers), 0, 0, 0, 0, 0, self.context.handle)
             wait_set = self._wait_set
             wait_set.clear_entities()
-            for handle in handles:
+            for handle, *_ in readers.values():
                 wait_set.add_subscription(handle)
             wait_set.wait(int(timeout * 1e9))
             ready = wait_set.get_ready_entities("subscription")
         if not self.context.ok():
             raise ExternalShutdownException()
         n = 0
-        readers = self._readers
         for pointer in ready:
             handle, msg_type, callback, with_info = readers[pointer]
             while (taken := handle.take_message(msg_type, True)) is not None:
@@ -95,7 +92,7 @@ class Tap:
         return n
 
     def destroy(self) -> None:
-        self._handles, self._readers, self._wait_set = [], {}, None
+        self._readers, self._wait_set = {}, None
         self.node.destroy_node()
 
 
