@@ -11,7 +11,8 @@ import sys
 import numpy as np
 import pytest
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped, Twist
-from std_msgs.msg import String
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
 from swarm_sim_node.qos import COMMAND_QOS
@@ -322,3 +323,11 @@ def test_behavior_state_is_latched_and_a_bad_arena_file_refuses_the_reset(swarm,
     assert probe.call("/swarm_behaviors/reset", Trigger).success
     done = swarmgail("teleop", "stop", "--robots", "all")
     assert done.returncode == 0 and done.stdout.startswith("accepted"), done.stdout + done.stderr
+
+
+def test_a_bumper_publisher_with_incompatible_qos_is_named_in_the_log(swarm):
+    """The bumpers are taken outside the executor, but a best-effort driver still gets rclpy's warning."""
+    probe = swarm
+    probe.node.create_publisher(Bool, "/robot_0/bumper", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    wait_until(lambda: "'/robot_0/bumper', offering incompatible QoS" in probe.behaviors_log.read_text(), 60,
+               "the behaviours node's incompatible-QoS warning")

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
@@ -224,3 +225,12 @@ def test_the_rate_factor_can_be_changed_while_running_and_bad_values_are_refused
         assert rtf < 1.3
     finally:
         probe.set_parameters("swarm_sim", {"rate_factor": RATE})
+
+
+def test_a_cmd_vel_publisher_with_incompatible_qos_is_named_in_the_log(sim):
+    """The commands are taken outside the executor, but a best-effort driver still gets rclpy's warning."""
+    probe, supervisor = sim
+    probe.node.create_publisher(Twist, "/robot_0/cmd_vel", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    log = supervisor.log_dir / "swarm_sim.log"
+    wait_until(lambda: "'/robot_0/cmd_vel', offering incompatible QoS" in log.read_text(), 60,
+               "the simulator's incompatible-QoS warning")

@@ -132,7 +132,8 @@ class SwarmBehaviorsNode(Node):
         """The robots' bumper subscriptions, taken at each control step (:meth:`_on_timer`)."""
         for i in range(n):
             self._bumpers.subscribe(Bool, topics.robot_topic(p["bumper_topic"], i),
-                                    lambda data, i=i: self._on_bumper(i, deserialize_message(data, Bool)), qos)
+                                    lambda data, i=i: self._on_bumper(i, deserialize_message(data, Bool)), qos,
+                                    check_qos=i == 0)
         self._command_sub = self.create_subscription(String, topics.COMMAND, self._on_command, COMMAND_QOS)
         self._beacons_sub = self.create_subscription(String, topics.BEACONS, self._on_beacons, COMMAND_QOS)
         self._status_pub = self.create_publisher(String, topics.COMMAND_STATUS, STATUS_QOS)

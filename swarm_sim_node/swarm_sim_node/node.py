@@ -238,7 +238,8 @@ class SwarmSimNode(Node):
 
         for i in range(n):
             self._commands.subscribe(msg_type, topics.robot_topic(topics.CMD_VEL, i),
-                                     lambda data, i=i: self._on_cmd_vel(i, twist_of(data)), depth)
+                                     lambda data, i=i: self._on_cmd_vel(i, twist_of(data)), depth,
+                                     check_qos=i == 0)
 
     def _start_timer(self, rate_factor: float) -> None:
         """(Re)start the stepping timer: one physics step per ``physics_dt / rate_factor`` wall seconds."""

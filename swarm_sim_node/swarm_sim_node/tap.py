@@ -17,7 +17,15 @@ bumpers); a node that records everything alternates ``executor.spin_once(timeout
 :func:`spin_once_with_tap` (the recorder). The aggregator keeps the executor: it publishes a
 tick's features as soon as the tick's last message arrives.
 Each topic's messages keep their order; one thread runs everything, so a callback never
-runs concurrently with another. Tap subscriptions have no QoS event callbacks.
+runs concurrently with another.
+
+QoS events: a tapped subscription has no event handlers. They cannot be left to the owner's
+executor, because rmw_fastrtps wakes a wait on a subscription's events whenever the
+subscription holds unread data, so the executor would spin without pause between two drains
+(measured: a whole core for one queued message; the simulator at 100 robots 0.61 instead of
+0.20 cores). Instead, ``subscribe(..., check_qos=True)`` has the owner look at the topic's
+publishers every :data:`QOS_CHECK_PERIOD` seconds and log, once per publisher, the warning
+rclpy's default handler gives for one whose QoS cannot serve the subscription.
 """
 from __future__ import annotations
 
@@ -28,7 +36,10 @@ from typing import Any
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import QoSCompatibility, QoSProfile, qos_check_compatible
+
+QOS_CHECK_PERIOD = 2.0
+"""How often (s, the owner's clock) a tap looks for publishers with an incompatible QoS."""
 
 
 class Tap:
@@ -40,19 +51,47 @@ class Tap:
 
     def __init__(self, owner: Node):
         self.context = owner.context
+        self.owner = owner
         self.node = Node(f"{owner.get_name()}_tap", context=self.context)
         self._readers: dict[int, tuple[Any, Any, Callable, bool]] = {}
         """By subscription handle pointer, in subscription order: (handle, message type, callback, with_info)."""
         self._wait_set = None
+        self._checked: list[Any] = []
+        """Subscriptions whose publishers :meth:`check_qos` looks at."""
+        self._publishers_seen: set[bytes] = set()
+        self._check_timer = None
 
     def subscribe(self, msg_type, topic: str, callback: Callable, qos: QoSProfile | int, *,
-                  with_info: bool = False):
+                  with_info: bool = False, check_qos: bool = False):
         """Subscribe to ``topic``; ``callback(data)`` (or ``callback(data, info)``) gets each message's
-        CDR bytes (and rmw's message info dict). Returns the rclpy Subscription."""
+        CDR bytes (and rmw's message info dict). With ``check_qos`` the owner warns of publishers whose
+        QoS cannot serve the subscription (see the module docstring). Returns the rclpy Subscription."""
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
         self._readers[sub.handle.pointer] = (sub.handle, sub.msg_type, callback, with_info)
         self._wait_set = None
+        if check_qos:
+            self._checked.append(sub)
+            if self._check_timer is None:
+                self._check_timer = self.owner.create_timer(QOS_CHECK_PERIOD, self.check_qos)
         return sub
+
+    def check_qos(self) -> list[str]:
+        """Log (the owner's logger) and return a warning for each publisher, new since the last check, of a
+        ``check_qos`` subscription whose QoS is incompatible with the subscription's."""
+        warnings = []
+        for sub in self._checked:
+            for info in self.node.get_publishers_info_by_topic(sub.topic_name):
+                gid = bytes(info.endpoint_gid)
+                if gid in self._publishers_seen:
+                    continue
+                self._publishers_seen.add(gid)
+                compatibility, reason = qos_check_compatible(info.qos_profile, sub.qos_profile)
+                if compatibility == QoSCompatibility.ERROR:
+                    reason = reason.removeprefix("ERROR:").strip().rstrip(";")
+                    warnings.append(f"New publisher discovered on topic '{sub.topic_name}', offering incompatible "
+                                    f"QoS. No messages will be received from it: {reason}")
+                    self.owner.get_logger().warning(warnings[-1])
+        return warnings
 
     def drain(self, timeout: float = 0.0) -> int:
         """Wait up to ``timeout`` s for a message on any subscription, then take every queued message
@@ -92,7 +131,9 @@ class Tap:
         return n
 
     def destroy(self) -> None:
-        self._readers, self._wait_set = {}, None
+        if self._check_timer is not None:
+            self.owner.destroy_timer(self._check_timer)
+        self._readers, self._wait_set, self._checked = {}, None, []
         self.node.destroy_node()
 
 

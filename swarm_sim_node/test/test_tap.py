@@ -1,4 +1,5 @@
-"""A Tap takes every queued message of its subscriptions in order, with or without message info."""
+"""A Tap takes every queued message of its subscriptions in order, with or without message info, and
+names a publisher whose QoS cannot serve a checked subscription."""
 import time
 
 import pytest
@@ -42,6 +43,32 @@ def test_a_drain_takes_every_queued_message_in_order_and_stops_at_shutdown():
         rclpy.shutdown(context=context)
         with pytest.raises(ExternalShutdownException):
             tap.drain(0.0)
+        tap.destroy()
+        owner.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_checked_subscription_names_each_incompatible_publisher_once():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        owner = Node("tap_qos_owner", context=context)
+        tap = Tap(owner)
+        tap.subscribe(UInt32, "/tap_test/checked", lambda data: None, QOS, check_qos=True)
+        tap.subscribe(UInt32, "/tap_test/unchecked", lambda data: None, QOS)
+        best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        owner.create_publisher(UInt32, "/tap_test/checked", QOS)
+        owner.create_publisher(UInt32, "/tap_test/checked", best_effort)
+        owner.create_publisher(UInt32, "/tap_test/unchecked", best_effort)
+        deadline = time.monotonic() + 30
+        while len(tap.node.get_publishers_info_by_topic("/tap_test/checked")) < 2:
+            assert time.monotonic() < deadline, "the publishers were not discovered"
+            time.sleep(0.01)
+        warnings = tap.check_qos()
+        assert len(warnings) == 1 and "'/tap_test/checked', offering incompatible QoS" in warnings[0], warnings
+        assert warnings[0].endswith("from it: Best effort publisher and reliable subscription"), warnings
+        assert tap.check_qos() == []
         tap.destroy()
         owner.destroy_node()
     finally:
