@@ -9,7 +9,9 @@ missing (goal 0) and recording lag, the bag's log time minus the header stamp (g
 under 0.2 s). It also counts the robots the behaviours node commanded to stand still
 for want of a pose (goal 0), and the CPU share (cores) of every process over the
 recording, and notes the machine's load average (the machine is shared: the
-10-robot run of the same call is the baseline).
+10-robot run of the same call is the baseline). Where it can (:mod:`shm_refusals`), it
+also counts the messages each receiver's full shared-memory port refused (goal 0):
+the losses that the reliable protocol repairs late, i.e. the cause of a lag.
 
 Records (module ``faults_load``, benchmark names ``faults.load.*``).
 """
@@ -24,6 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import shm_refusals
 from swarm_sim_node.workspace import ARENA_DIR
 
 ARENA = ARENA_DIR / "crowd.json"
@@ -86,7 +89,8 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     "duplicates", "max_lag", "mean_lag" (s),
     "stale_robots" (robots the behaviours node stopped for want of a pose), "cpu" ({process: CPU seconds per
     recorded simulated second, the cores real time needs; the recorder's includes closing the bag}),
-    "load_average" (1-minute, at the end)}``.
+    "load_average" (1-minute, at the end), "shm_refused" ({receiving process: messages its full port refused},
+    None if they cannot be counted here), "shm_pushed" (messages pushed in all)}``.
     """
     from swarm_bags.reader import read_bag
     from swarm_bags.stamps import stamp_report
@@ -97,6 +101,10 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     logs, bag_dir = work / f"logs_{robots}", work / f"bag_{robots}"
     swarmgail = [str(swarmgail or Path(sys.executable).with_name("swarmgail"))]
     work.mkdir(parents=True, exist_ok=True)
+    library, _ = shm_refusals.build()
+    refusals = work / f"shm_refusals_{robots}"
+    if library is not None:
+        env.update(shm_refusals.environment(library, refusals))
     sim_out = work / f"sim_{robots}.out"
     with open(sim_out, "w") as out:
         sim = subprocess.Popen([*swarmgail, "sim", "--robots", str(robots), "--arena", str(ARENA), "--log-dir",
@@ -140,12 +148,14 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
         raise RuntimeError(f"{bag_dir} holds no stamped robot message: the recorder found no robot topics")
     sim_seconds = (bag.messages[-1].log_time - bag.messages[0].log_time) * 1e-9
     cpu = {pids[p]: round(c / sim_seconds, 3) for p, c in used.items()}
+    counted = shm_refusals.read(refusals, {sim.pid: "orchestrator", **pids}) if library is not None else None
     log = logs / "swarm_behaviors.log"
     stale = {int(m.group(1)) for m in STALE_WARNING.finditer(log.read_text(errors="replace"))} if log.exists() else set()
     return {"robots": robots, "seconds": seconds, "clock": bag.session.clock, "sim_seconds": round(sim_seconds, 2),
             "expected": report.expected, "missing": report.missing,
             "duplicates": report.duplicates, "max_lag": report.max_lag, "mean_lag": report.mean_lag,
-            "stale_robots": len(stale), "cpu": cpu, "load_average": os.getloadavg()[0]}
+            "stale_robots": len(stale), "cpu": cpu, "load_average": os.getloadavg()[0],
+            "shm_refused": counted and counted["refused"], "shm_pushed": counted and counted["pushed"]}
 
 
 def run(*, quick: bool = False) -> list[dict]:
@@ -170,6 +180,12 @@ def run(*, quick: bool = False) -> list[dict]:
          "ratio": full["mean_lag"] / base["mean_lag"] if base["mean_lag"] > 0 else None},
         {"benchmark": "faults.load.robots_stopped_for_stale_pose", "params": params, "value": full["stale_robots"],
          "unit": "robots", "baseline": "10 robots, same run", "baseline_value": base["stale_robots"], "ratio": None},
+        {"benchmark": "faults.load.shm_messages_refused",
+         "params": {**params, "by_receiver": full["shm_refused"], "pushed": full["shm_pushed"],
+                    **({} if full["shm_refused"] is not None else {"not_counted": shm_refusals.build()[1]})},
+         "value": None if full["shm_refused"] is None else sum(full["shm_refused"].values()),
+         "unit": "messages dropped at full shared-memory ports", "baseline": "10 robots, same run",
+         "baseline_value": None if base["shm_refused"] is None else sum(base["shm_refused"].values()), "ratio": None},
     ]
 
 

@@ -88,6 +88,10 @@ A message's log time comes from its DDS reception time, so waiting costs no accu
 is cheaper in bulk: a wait on 500 subscriptions and a turn of the executor cost as much as taking 100
 messages; drained as they came (40-50 turns a second), they were a third of the recorder's CPU at 100
 robots. The subscriptions keep ``DEPTH`` messages each, one or two per period."""
+READERS_PER_PARTICIPANT = 100
+"""Recorded topics per DDS participant (:class:`swarm_sim_node.tap.Tap`): at 100 robots the 500 topics
+in one participant cost its receiving thread 0.38 cores (it searches every reader for each message),
+in five 0.115."""
 SESSION_CLOCK_WAIT = 30.0
 """Seconds (wall) the "auto" clock waits for the first /clock message when the session is a simulation's."""
 SESSION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -195,7 +199,7 @@ class BagRecorder(Node):
         self._start_ns: int | None = None
         self._wall_deadline = time.monotonic() + session_timeout
         self._clock_deadline: float | None = None
-        self.tap = Tap(self)
+        self.tap = Tap(self, readers_per_participant=READERS_PER_PARTICIPANT)
         """Holds the recorded topics' subscriptions; read by :meth:`drain`, never by an executor."""
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery_timer = self.create_timer(discovery_period, self._discover, clock=steady)
@@ -213,6 +217,7 @@ class BagRecorder(Node):
             return
         self.session = session
         self._wanted = {**T.interface_topics(session.n_robots, scan=self.scan), **self.extra_topics}
+        self.tap.reserve(len(self._wanted))
         self._discover()
 
     def provide_session(self, session: Session) -> None:
@@ -247,7 +252,7 @@ class BagRecorder(Node):
         for topic, default_type in list(self._wanted.items()):
             if topic in self._subscribed or topic in self.skipped:
                 continue
-            infos = self.get_publishers_info_by_topic(topic)
+            infos = self.tap.next_node.get_publishers_info_by_topic(topic)  # known where it subscribes
             if not infos:
                 continue
             offered = {i.topic_type for i in infos}

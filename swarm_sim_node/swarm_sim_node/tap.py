@@ -19,6 +19,16 @@ tick's features as soon as the tick's last message arrives.
 Each topic's messages keep their order; one thread runs everything, so a callback never
 runs concurrently with another.
 
+Participants: FastDDS delivers a sample that a writer sends to several readers (an odometry
+topic read by the aggregator and the recorder) without naming the reader, and the
+receiving participant then asks every one of its readers whether it is matched with that
+writer. At 500 subscriptions and 5,000 messages a second that search was the recorder's
+costliest thread (0.38 cores, ``perf``: ``StatefulReader::acceptMsgFrom`` and
+``MessageReceiver::process_data_message_without_security``), and when it fell behind its
+shared-memory port overflowed. ``Tap(owner, readers_per_participant=100)`` puts each
+further 100 subscriptions in a participant of their own (the same 500 subscriptions over
+five participants: 0.115 cores).
+
 QoS events: a tapped subscription has no event handlers. They cannot be left to the owner's
 executor, because rmw_fastrtps wakes a wait on a subscription's events whenever the
 subscription holds unread data, so the executor would spin without pause between two drains
@@ -33,6 +43,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -42,35 +53,117 @@ QOS_CHECK_PERIOD = 2.0
 """How often (s, the owner's clock) a tap looks for publishers with an incompatible QoS."""
 
 
+class _Participant:
+    """A tap node and the subscriptions it holds, with the wait set reused for them."""
+
+    def __init__(self, node: Node, context, own_context: bool):
+        self.node, self.context, self.own_context = node, context, own_context
+        self.readers: dict[int, tuple[Any, Any, Callable, bool]] = {}
+        """By subscription handle pointer, in subscription order: (handle, message type, callback, with_info)."""
+        self.wait_set = None
+
+    def wait(self, timeout: float) -> list[int]:
+        """Handle pointers of the subscriptions with data after waiting up to ``timeout`` s for one."""
+        with self.context.handle:
+            if self.wait_set is None:
+                self.wait_set = _rclpy.WaitSet(len(self.readers), 0, 0, 0, 0, 0, self.context.handle)
+            self.wait_set.clear_entities()
+            for handle, *_ in self.readers.values():
+                self.wait_set.add_subscription(handle)
+            self.wait_set.wait(int(timeout * 1e9))
+            return self.wait_set.get_ready_entities("subscription")
+
+    def take(self, ready: list[int]) -> int:
+        n = 0
+        for pointer in ready:
+            handle, msg_type, callback, with_info = self.readers[pointer]
+            while (taken := handle.take_message(msg_type, True)) is not None:
+                if with_info:
+                    callback(*taken)
+                else:
+                    callback(taken[0])
+                n += 1
+        return n
+
+    def destroy(self) -> None:
+        self.readers, self.wait_set = {}, None
+        self.node.destroy_node()
+        if self.own_context:
+            self.context.try_shutdown()  # not rclpy.try_shutdown: the owner's shutdown holds its lock
+
+
 class Tap:
     """Raw subscriptions of ``owner``'s context, taken in batches by :meth:`drain`.
 
     Args:
         owner: the node the subscriptions serve (the tap node is named ``<owner>_tap``).
+        readers_per_participant: with a number, each further that many subscriptions go to
+            a new DDS participant (an rclpy context of the owner's domain, node
+            ``<owner>_tap_<k>``); None keeps them all in the owner's. See the module docstring.
     """
 
-    def __init__(self, owner: Node):
+    def __init__(self, owner: Node, *, readers_per_participant: int | None = None):
+        if readers_per_participant is not None and readers_per_participant < 1:
+            raise ValueError(f"readers_per_participant must be >= 1 or None, got {readers_per_participant}")
         self.context = owner.context
         self.owner = owner
-        self.node = Node(f"{owner.get_name()}_tap", context=self.context)
-        self._readers: dict[int, tuple[Any, Any, Callable, bool]] = {}
-        """By subscription handle pointer, in subscription order: (handle, message type, callback, with_info)."""
-        self._wait_set = None
+        self.readers_per_participant = readers_per_participant
+        self._participants = [_Participant(Node(f"{owner.get_name()}_tap", context=self.context), self.context, False)]
+        self._count = 0
         self._checked: list[Any] = []
         """Subscriptions whose publishers :meth:`check_qos` looks at."""
         self._publishers_seen: set[bytes] = set()
         self._check_timer = None
+
+    @property
+    def node(self) -> Node:
+        """The tap node in the owner's context."""
+        return self._participants[0].node
+
+    @property
+    def participants(self) -> int:
+        """How many DDS participants hold the subscriptions."""
+        return len(self._participants)
+
+    def reserve(self, subscriptions: int) -> None:
+        """Create now the participants ``subscriptions`` subscriptions will need, so that none joins the
+        domain while messages already flow to the others (a participant joining under load made the
+        simulator's messages to the tap's first extra participant overflow its port: late messages)."""
+        if self.readers_per_participant is not None:
+            while len(self._participants) * self.readers_per_participant < subscriptions:
+                context = rclpy.Context()
+                rclpy.init(context=context, domain_id=self.context.get_domain_id())
+                node = Node(f"{self.owner.get_name()}_tap_{len(self._participants)}", context=context)
+                self._participants.append(_Participant(node, context, True))
+
+    @property
+    def next_node(self) -> Node:
+        """The tap node whose participant the next subscription goes to.
+
+        A subscriber that waits for a topic's publishers (the recorder) asks this node's graph: a
+        participant that has not yet discovered a publisher drops the publisher's first messages
+        and has them resent after a heartbeat (messages recorded up to 2 s late when five new
+        participants subscribed at once)."""
+        return self._next_participant().node
+
+    def _next_participant(self) -> _Participant:
+        if self.readers_per_participant is None:
+            return self._participants[0]
+        self.reserve(self._count + 1)
+        return self._participants[self._count // self.readers_per_participant]
 
     def subscribe(self, msg_type, topic: str, callback: Callable, qos: QoSProfile | int, *,
                   with_info: bool = False, check_qos: bool = False):
         """Subscribe to ``topic``; ``callback(data)`` (or ``callback(data, info)``) gets each message's
         CDR bytes (and rmw's message info dict). With ``check_qos`` the owner warns of publishers whose
         QoS cannot serve the subscription (see the module docstring). Returns the rclpy Subscription."""
-        sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
-        self._readers[sub.handle.pointer] = (sub.handle, sub.msg_type, callback, with_info)
-        self._wait_set = None
+        participant = self._next_participant()
+        sub = participant.node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
+        participant.readers[sub.handle.pointer] = (sub.handle, sub.msg_type, callback, with_info)
+        participant.wait_set = None
+        self._count += 1
         if check_qos:
-            self._checked.append(sub)
+            self._checked.append((participant.node, sub))
             if self._check_timer is None:
                 self._check_timer = self.owner.create_timer(QOS_CHECK_PERIOD, self.check_qos)
         return sub
@@ -79,8 +172,8 @@ class Tap:
         """Log (the owner's logger) and return a warning for each publisher, new since the last check, of a
         ``check_qos`` subscription whose QoS is incompatible with the subscription's."""
         warnings = []
-        for sub in self._checked:
-            for info in self.node.get_publishers_info_by_topic(sub.topic_name):
+        for node, sub in self._checked:
+            for info in node.get_publishers_info_by_topic(sub.topic_name):
                 gid = bytes(info.endpoint_gid)
                 if gid in self._publishers_seen:
                     continue
@@ -96,45 +189,31 @@ class Tap:
     def drain(self, timeout: float = 0.0) -> int:
         """Wait up to ``timeout`` s for a message on any subscription, then take every queued message
         of the ready ones (in subscription order); returns how many. Raises ``ExternalShutdownException``
-        once the context is shut down, as ``spin_once`` does.
+        once the context is shut down, as ``spin_once`` does. With several participants the wait is
+        on the first one's subscriptions only (it ends early only for them), the others are polled.
 
         The wait set is built once and refilled for each wait, and only the ready subscriptions are
         visited: at 500 subscriptions, building it and scanning every subscription for readiness
         cost the recorder more than taking its messages."""
         if not self.context.ok():
             raise ExternalShutdownException()
-        readers = self._readers
-        if not readers:
+        if not self._count:
             if timeout > 0:
                 time.sleep(timeout)
             return 0
-        with self.context.handle:
-            if self._wait_set is None:
-                self._wait_set = _rclpy.WaitSet(len(readers), 0, 0, 0, 0, 0, self.context.handle)
-            wait_set = self._wait_set
-            wait_set.clear_entities()
-            for handle, *_ in readers.values():
-                wait_set.add_subscription(handle)
-            wait_set.wait(int(timeout * 1e9))
-            ready = wait_set.get_ready_entities("subscription")
+        holding = [p for p in self._participants if p.readers]  # reserved ones may hold none yet
+        ready = [p.wait(timeout if k == 0 else 0.0) for k, p in enumerate(holding)]
         if not self.context.ok():
             raise ExternalShutdownException()
-        n = 0
-        for pointer in ready:
-            handle, msg_type, callback, with_info = readers[pointer]
-            while (taken := handle.take_message(msg_type, True)) is not None:
-                if with_info:
-                    callback(*taken)
-                else:
-                    callback(taken[0])
-                n += 1
-        return n
+        return sum(p.take(r) for p, r in zip(holding, ready))
 
     def destroy(self) -> None:
         if self._check_timer is not None:
             self.owner.destroy_timer(self._check_timer)
-        self._readers, self._wait_set, self._checked = {}, None, []
-        self.node.destroy_node()
+        self._checked, self._count = [], 0
+        for participant in self._participants:
+            participant.destroy()
+        self._participants = self._participants[:1]
 
 
 def _never_called(data) -> None:
