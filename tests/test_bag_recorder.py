@@ -12,16 +12,19 @@ The bags are also read with ``rosbags`` and with ``mcap``/``mcap_ros2``, indepen
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from bag_testing import ShmGuard, publisher, read_log, stop, swarmgail, wait_for
 
 from swarm_bags.errors import BagError
 from swarm_bags.reader import read_bag
+from swarmgail.ros_env import LOCALHOST_PROFILE
 
 pytestmark = pytest.mark.ros
 
@@ -192,9 +195,16 @@ def test_signal_closes_the_bag_with_every_message(tmp_path, guard, sig):
 
 
 def test_recorder_without_a_session_exits_3_nobody_answered_and_writes_nothing(tmp_path):
+    """Also: like every swarmgail command, in the localhost range over the loopback-only profile by default."""
     bag_dir = tmp_path / "never"
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_DEFAULT_PROFILES_FILE")}
     result = subprocess.run([sys.executable, "-m", "swarmgail.cli", "record", "--out", str(bag_dir),
-                             "--session-timeout", "1"], capture_output=True, text=True, timeout=60)
+                             "--session-timeout", "1"], capture_output=True, text=True, timeout=60, env=env)
+    used = re.search(r"in ROS_DOMAIN_ID=(\d+) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST FASTDDS_DEFAULT_PROFILES_FILE=(\S+);",
+                     result.stdout)
+    assert used and used[1] == os.environ["ROS_DOMAIN_ID"], result.stdout
+    assert Path(used[2]).read_text() == LOCALHOST_PROFILE
     assert result.returncode == 3
     assert result.stderr.strip().splitlines()[-1].startswith("error: no session")
     assert "Traceback" not in result.stderr

@@ -5,7 +5,9 @@ The session (mission, arena, robots, control period, seed) comes from the latche
 ``--arena``, ``--seed``, ``--robots``) describes a system that does not publish it
 and also makes the recorder refuse a running system of another mission.
 
-Prints its progress (seconds of the bag's clock, messages, bytes written) every
+Like every ``swarmgail`` command it talks in ROS_DOMAIN_ID 42 over the localhost-only
+FastDDS profile unless the environment says otherwise (:mod:`swarmgail.ros_env`), and
+prints the variables it used. Prints its progress (seconds of the bag's clock, messages, bytes written) every
 ``--progress-period`` seconds. Exit status: 0 a closed bag, 2 bad arguments, 3 nobody
 answered (no ``/swarm/session`` and no ``--mission``), 1 when the recording fails
 otherwise (another mission, a second system in the ROS domain: the bag is then closed
@@ -62,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
     import rclpy
 
     from swarm_bags.recorder_node import BagRecorder, spin_recorder
+    from swarmgail.ros_env import apply_ros_defaults, describe
 
     try:
         if args.out.exists():
@@ -76,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     except BagError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    apply_ros_defaults()
     recorder = None
     try:
         rclpy.init()
@@ -83,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
             recorder = BagRecorder(out=args.out, fallback_session=fallback, expect_mission=args.mission,
                                    clock=args.clock, duration=args.duration, scan=args.scan, n_robots=args.robots,
                                    session_timeout=args.session_timeout)
-            print(f"waiting for the session and topics; recording into {args.out} (Ctrl-C stops)", flush=True)
+            print(f"waiting for the session and topics in {describe()}; recording into {args.out} (Ctrl-C stops)",
+                  flush=True)
             info = spin_recorder(recorder, progress=lambda text: print(f"recording: {text}", flush=True),
                                  progress_period=args.progress_period)
             recorder.destroy_node()
