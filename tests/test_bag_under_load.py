@@ -33,7 +33,7 @@ from std_msgs.msg import Bool
 
 from swarm_bags import topics as T
 from swarm_bags.reader import read_bag
-from swarm_bags.recorder_node import SESSION_CLOCK_WAIT, BagRecorder
+from swarm_bags.recorder_node import READERS_PER_PARTICIPANT, SESSION_CLOCK_WAIT, BagRecorder
 from swarm_bags.session import Session
 from swarm_bags.stamps import header_stamp_ns, stamp_report
 
@@ -86,9 +86,10 @@ def _odom(t_ns: int) -> bytes:
 
 
 @contextmanager
-def one_robot_recorder(out, *, source: str, clock: str):
-    """A :class:`BagRecorder` of a one-robot sim-time session from ``source``, in a context of its own."""
-    session = Session(mission="standing_still", arena={"version": 1, "mission": "standing_still"}, n_robots=1,
+def one_robot_recorder(out, *, source: str, clock: str, robots: int = 1):
+    """A :class:`BagRecorder` of a one-robot (or ``robots``) sim-time session from ``source``, in a context
+    of its own."""
+    session = Session(mission="standing_still", arena={"version": 1, "mission": "standing_still"}, n_robots=robots,
                       control_period=1.0, seed=0, clock="sim", source=source, duration=None)
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -139,3 +140,13 @@ def test_auto_clock_waits_for_the_clock_of_a_simulations_session(tmp_path):
         assert rec._decide_clock() is None and rec.error is None
         rec._clock_deadline = time.monotonic() - SESSION_CLOCK_WAIT
         assert rec._decide_clock() is None and "no /clock arrived within" in rec.error
+
+
+def test_a_recorder_of_100_robots_spreads_its_topics_over_participants_of_100(tmp_path):
+    """At 100 robots one participant of 500 readers spent 0.38 cores finding the reader of each message
+    (perf), and its port overflowed on a busy machine: messages logged seconds late."""
+    with one_robot_recorder(tmp_path / "small", source="sim", clock="sim") as rec:
+        assert rec.tap.participants == 1
+    with one_robot_recorder(tmp_path / "crowd", source="sim", clock="sim", robots=100) as rec:
+        wanted = len(rec.missing_topics())
+        assert wanted > 500 and rec.tap.participants == -(-wanted // READERS_PER_PARTICIPANT)
