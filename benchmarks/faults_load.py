@@ -90,7 +90,8 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     "stale_robots" (robots the behaviours node stopped for want of a pose), "cpu" ({process: CPU seconds per
     recorded simulated second, the cores real time needs; the recorder's includes closing the bag}),
     "load_average" (1-minute, at the end), "shm_refused" ({receiving process: messages its full port refused},
-    None if they cannot be counted here), "shm_pushed" (messages pushed in all)}``.
+    None if they cannot be counted here, "shm_not_counted" then says why), "shm_pushed" (messages pushed in
+    all)}``.
     """
     from swarm_bags.reader import read_bag
     from swarm_bags.stamps import stamp_report
@@ -101,7 +102,7 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     logs, bag_dir = work / f"logs_{robots}", work / f"bag_{robots}"
     swarmgail = [str(swarmgail or Path(sys.executable).with_name("swarmgail"))]
     work.mkdir(parents=True, exist_ok=True)
-    library, _ = shm_refusals.build()
+    library, not_counted = shm_refusals.build()
     refusals = work / f"shm_refusals_{robots}"
     if library is not None:
         env.update(shm_refusals.environment(library, refusals))
@@ -155,7 +156,8 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
             "expected": report.expected, "missing": report.missing,
             "duplicates": report.duplicates, "max_lag": report.max_lag, "mean_lag": report.mean_lag,
             "stale_robots": len(stale), "cpu": cpu, "load_average": os.getloadavg()[0],
-            "shm_refused": counted and counted["refused"], "shm_pushed": counted and counted["pushed"]}
+            "shm_refused": counted and counted["refused"], "shm_pushed": counted and counted["pushed"],
+            "shm_not_counted": not_counted}
 
 
 def run(*, quick: bool = False) -> list[dict]:
@@ -182,7 +184,7 @@ def run(*, quick: bool = False) -> list[dict]:
          "unit": "robots", "baseline": "10 robots, same run", "baseline_value": base["stale_robots"], "ratio": None},
         {"benchmark": "faults.load.shm_messages_refused",
          "params": {**params, "by_receiver": full["shm_refused"], "pushed": full["shm_pushed"],
-                    **({} if full["shm_refused"] is not None else {"not_counted": shm_refusals.build()[1]})},
+                    **({} if full["shm_refused"] is not None else {"not_counted": full["shm_not_counted"]})},
          "value": None if full["shm_refused"] is None else sum(full["shm_refused"].values()),
          "unit": "messages dropped at full shared-memory ports", "baseline": "10 robots, same run",
          "baseline_value": None if base["shm_refused"] is None else sum(base["shm_refused"].values()), "ratio": None},

@@ -86,9 +86,9 @@ def _odom(t_ns: int) -> bytes:
 
 
 @contextmanager
-def one_robot_recorder(out, *, source: str, clock: str, robots: int = 1):
-    """A :class:`BagRecorder` of a one-robot (or ``robots``) sim-time session from ``source``, in a context
-    of its own."""
+def session_recorder(out, *, source: str, clock: str, robots: int = 1):
+    """A :class:`BagRecorder` of a sim-time session of ``robots`` robots from ``source``, in a context of its
+    own."""
     session = Session(mission="standing_still", arena={"version": 1, "mission": "standing_still"}, n_robots=robots,
                       control_period=1.0, seed=0, clock="sim", source=source, duration=None)
     context = rclpy.Context()
@@ -106,7 +106,7 @@ def one_robot_recorder(out, *, source: str, clock: str, robots: int = 1):
 def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time(tmp_path):
     """DDS received step k's /clock, then robot 0's odometry and bumper, 1 ms apart, for 30 steps;
     the recorder takes them late: all odometry first, then the clock, then the bumpers."""
-    with one_robot_recorder(tmp_path / "bag", source="test", clock="sim") as rec:
+    with session_recorder(tmp_path / "bag", source="test", clock="sim") as rec:
         wall0, step = 1_700_000_000 * 10**9, 100_000_000
         odom, bumper = T.robot_topic(0, "odom"), T.robot_topic(0, "bumper")
         rec._stamped.add(odom)
@@ -135,7 +135,7 @@ def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time
 def test_auto_clock_waits_for_the_clock_of_a_simulations_session(tmp_path):
     """An orchestrator's session says sim time: "auto" does not fall back to wall time when no /clock has
     come within CLOCK_WAIT (at 100 robots discovery took longer), and takes sim time once one arrives."""
-    with one_robot_recorder(tmp_path / "bag", source="sim", clock="auto") as rec:
+    with session_recorder(tmp_path / "bag", source="sim", clock="auto") as rec:
         rec._clock_deadline = time.monotonic() - 1.0  # CLOCK_WAIT is over, no /clock publisher known
         assert rec._decide_clock() is None and rec.error is None
         rec._clock_deadline = time.monotonic() - SESSION_CLOCK_WAIT
@@ -145,8 +145,8 @@ def test_auto_clock_waits_for_the_clock_of_a_simulations_session(tmp_path):
 def test_a_recorder_of_100_robots_spreads_its_topics_over_participants_of_100(tmp_path):
     """At 100 robots one participant of 500 readers spent 0.38 cores finding the reader of each message
     (perf), and its port overflowed on a busy machine: messages logged seconds late."""
-    with one_robot_recorder(tmp_path / "small", source="sim", clock="sim") as rec:
+    with session_recorder(tmp_path / "small", source="sim", clock="sim") as rec:
         assert rec.tap.participants == 1
-    with one_robot_recorder(tmp_path / "crowd", source="sim", clock="sim", robots=100) as rec:
+    with session_recorder(tmp_path / "crowd", source="sim", clock="sim", robots=100) as rec:
         wanted = len(rec.missing_topics())
         assert wanted > 500 and rec.tap.participants == -(-wanted // READERS_PER_PARTICIPANT)

@@ -109,7 +109,6 @@ class Tap:
         self.owner = owner
         self.readers_per_participant = readers_per_participant
         self._participants = [_Participant(Node(f"{owner.get_name()}_tap", context=self.context), self.context, False)]
-        self._count = 0
         self._checked: list[Any] = []
         """Subscriptions whose publishers :meth:`check_qos` looks at."""
         self._publishers_seen: set[bytes] = set()
@@ -119,6 +118,11 @@ class Tap:
     def node(self) -> Node:
         """The tap node in the owner's context."""
         return self._participants[0].node
+
+    @property
+    def subscriptions(self) -> int:
+        """How many subscriptions the tap holds."""
+        return sum(len(p.readers) for p in self._participants)
 
     @property
     def participants(self) -> int:
@@ -149,8 +153,9 @@ class Tap:
     def _next_participant(self) -> _Participant:
         if self.readers_per_participant is None:
             return self._participants[0]
-        self.reserve(self._count + 1)
-        return self._participants[self._count // self.readers_per_participant]
+        held = self.subscriptions
+        self.reserve(held + 1)
+        return self._participants[held // self.readers_per_participant]
 
     def subscribe(self, msg_type, topic: str, callback: Callable, qos: QoSProfile | int, *,
                   with_info: bool = False, check_qos: bool = False):
@@ -161,7 +166,6 @@ class Tap:
         sub = participant.node.create_subscription(msg_type, topic, _never_called, qos, raw=True)
         participant.readers[sub.handle.pointer] = (sub.handle, sub.msg_type, callback, with_info)
         participant.wait_set = None
-        self._count += 1
         if check_qos:
             self._checked.append((participant.node, sub))
             if self._check_timer is None:
@@ -197,7 +201,7 @@ class Tap:
         cost the recorder more than taking its messages."""
         if not self.context.ok():
             raise ExternalShutdownException()
-        if not self._count:
+        if not self.subscriptions:
             if timeout > 0:
                 time.sleep(timeout)
             return 0
@@ -210,7 +214,7 @@ class Tap:
     def destroy(self) -> None:
         if self._check_timer is not None:
             self.owner.destroy_timer(self._check_timer)
-        self._checked, self._count = [], 0
+        self._checked = []
         for participant in self._participants:
             participant.destroy()
         self._participants = self._participants[:1]
