@@ -157,7 +157,7 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
             "duplicates": report.duplicates, "max_lag": report.max_lag, "mean_lag": report.mean_lag,
             "stale_robots": len(stale), "cpu": cpu, "load_average": os.getloadavg()[0],
             "shm_refused": counted and counted["refused"], "shm_pushed": counted and counted["pushed"],
-            "shm_not_counted": not_counted}
+            "shm_not_counted": not_counted or None}
 
 
 def run(*, quick: bool = False) -> list[dict]:
