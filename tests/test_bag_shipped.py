@@ -65,7 +65,7 @@ def test_re_executing_a_shipped_bag_equals_the_script_in_process(shipped):
         np.testing.assert_array_equal(getattr(again, name), getattr(direct, name), err_msg=name)
     trajs = bag_rollouts(bag, n_rollouts=5)
     assert len(trajs) == 5 * s.n_robots
-    assert all(t.obs.shape == (52, 33) and t.acts.shape == (51, 2) and t.terminal for t in trajs)
+    assert all(t.obs.shape == (52, 34) and t.acts.shape == (51, 2) and t.terminal for t in trajs)
 
 
 def colour_at(arena, xy: np.ndarray) -> np.ndarray:

@@ -83,9 +83,10 @@ def test_bag_rollouts_are_one_trajectory_per_robot_per_rollout(tmp_path):
     for k in range(5):
         for i in range(3):
             tr = trajs[k * 3 + i]
-            assert tr.terminal and tr.obs.shape == (16, 33) and tr.acts.shape == (15, 2)
+            assert tr.terminal and tr.obs.shape == (16, 34) and tr.acts.shape == (15, 2)
             np.testing.assert_array_equal(tr.obs[:, :10], rollout.obs[:, k, i])
-            np.testing.assert_array_equal(tr.obs[:, 10:], rollout.features[:, k].astype(np.float32))
+            np.testing.assert_array_equal(tr.obs[:, 10:33], rollout.features[:, k].astype(np.float32))
+            np.testing.assert_array_equal(tr.obs[:, 33], np.arange(len(tr.obs)) * rollout.control_period)
             np.testing.assert_array_equal(tr.acts, rollout.acts[:, k, i].astype(np.float32))
             np.testing.assert_array_equal(tr.rews, rollout.rewards[:, k].astype(np.float32))
     assert not np.array_equal(trajs[0].obs, trajs[3].obs)  # new seeds, new rollouts

@@ -14,8 +14,10 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -192,3 +194,98 @@ def wait_answer(page, timeout: float = 20) -> dict:
     page.wait_for_function("() => { const li = document.querySelector('#log li'); return li && li.dataset.state; }",
                            timeout=timeout * 1000)
     return last_log(page)
+
+
+# ------------------------------------------------------------ a hand-style demonstration
+
+HAND_TARGET = (0.0, 0.0)
+"""Where the hand demonstration of Aggregation sends every robot: the arena centre (m)."""
+HAND_SECONDS = 55.0
+"""Simulated seconds the hand demonstration records (the re-executed episode is 51 s)."""
+
+
+@dataclass(frozen=True)
+class HandRecording:
+    """What :func:`record_hand_aggregation` did: the bag and what the page and the topics showed."""
+
+    path: Path
+    """The bag directory the page's recorder wrote."""
+    command: dict
+    """The page's Come command as it went out on ``/swarm/command``."""
+    answer: dict
+    """The page's action-log entry of the Come command once the behaviours node answered."""
+    sim_start: float
+    """Simulated time (s) of the newest poses when Record was clicked (the bag starts at or after it)."""
+    sim_stop: float
+    """Simulated time (s) when Record was clicked again."""
+    wall_seconds: float
+    """Wall seconds from starting the simulator to its exit."""
+
+
+def record_hand_aggregation(out_dir: Path, name: str, *, robots: int = 3, rate_factor: float = 3.0, seed: int = 3,
+                            seconds: float = HAND_SECONDS, log_dir: Path | None = None,
+                            timeout: float = 240.0) -> HandRecording:
+    """Record ``out_dir/name``: the Aggregation mission demonstrated by hand through the browser tool.
+
+    Starts ``swarmgail sim --mission aggregation`` (its page records into ``out_dir``), opens the
+    page in headless chromium and acts as a person: types the bag name, clicks Record, presses
+    ``a`` (select all) and ``c`` (Come), clicks the arena centre, and clicks Record again once
+    ``seconds`` of simulated time (from the pose stamps) have passed since it clicked Record (the
+    bag ends about a second of simulated time later: the stop's round trip and the recorder's grace). Every wait has a deadline (``timeout`` wall seconds for the recording);
+    AssertionError when the page, the behaviours node or the simulator misbehaves.
+    """
+    from playwright.sync_api import sync_playwright
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if (out_dir / name).exists():
+        raise FileExistsError(f"{out_dir / name} exists already; remove it or choose another name")
+    log_dir = Path(log_dir) if log_dir is not None else Path(tempfile.mkdtemp(prefix="hand_demo_logs_"))
+    begin = time.monotonic()
+    sim = SimProcess(mission="aggregation", robots=robots, rate_factor=rate_factor, seed=seed, log_dir=log_dir,
+                     bag_dir=out_dir)
+    probe = None
+    try:
+        sim.wait_running()
+        probe = SwarmProbe(robots)
+        wait_until(lambda: all(probe.received(probe.pose_topic(i)) for i in range(robots)), 30, "poses")
+        errors: list[str] = []
+        with sync_playwright() as pw:
+            browser = launch_browser(pw)
+            try:
+                page = open_page(browser, sim.url, errors)
+                page.fill("#bag-name", name)
+                sim_start = probe.sim_time()  # the recorder starts at the first /clock after the click
+                page.click("#record")
+                started = wait_answer(page, timeout=30)
+                assert started["state"] == "ok", started
+                page.wait_for_function("ui.scene.recording && ui.scene.recording.state === 'recording'",
+                                       timeout=30_000)
+                page.keyboard.press("a")
+                page.keyboard.press("c")
+                click(page, *HAND_TARGET)
+                answer = wait_answer(page)
+                assert answer["state"] == "accepted", answer
+                command_id = page.evaluate("document.querySelector('#log li').dataset.id")
+                def sent() -> list[dict]:
+                    return [c for c in probe.received(topics.COMMAND) if c.get("id") == command_id]
+                wait_until(sent, 20, f"the page's command {command_id} on {topics.COMMAND}")
+                command = sent()[0]
+                screenshot(page, "hand_come_sent")
+                wait_until(lambda: probe.sim_time() >= sim_start + seconds, timeout,
+                           f"{seconds:g} s of simulated time since the recording started")
+                sim_stop = probe.sim_time()
+                screenshot(page, "hand_before_stop")
+                page.click("#record")
+                stopped = wait_answer(page, timeout=30)
+                assert stopped["state"] == "ok" and "wrote" in stopped["status"], stopped
+            finally:
+                browser.close()
+        assert not errors, errors
+    finally:
+        if probe is not None:
+            probe.close()
+        code = sim.stop()
+    assert code == 0, "".join(sim.lines) + sim.node_log("swarm_ui")[-3000:]
+    return HandRecording(path=out_dir / name, command=command, answer=answer, sim_start=sim_start,
+                         sim_stop=sim_stop, wall_seconds=time.monotonic() - begin)

@@ -26,7 +26,10 @@ from feature_aggregator.features import FEATURE_GROUPS
 from swarm_sim_node.missions import MISSIONS
 from swarm_sim_node.observation_sets import OBSERVATIONS
 
+from .networks import CRITICS
+
 ALGOS = ("gail", "ppo")
+ADVERSARIES = ("gail", "airl")
 SIMS = ("inprocess", "ros")
 DEMO_SOURCES = ("human", "scripted", "ppo")
 
@@ -109,6 +112,18 @@ class TrainConfig:
     """Feature groups the discriminator does not see, comma-separated: speed, grouping, coverage, visits, travel."""
     bc_epochs: int = 0
     """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
+    disc_transition: bool = False
+    """Beyond the paper: the discriminator also sees the change of the swarm features over the step (GAIfO, AMP)."""
+    disc_time: bool = False
+    """Beyond the paper: the discriminator also sees the episode time (s)."""
+    disc_action: bool = True
+    """The discriminator sees the focal robot's action (paper); off: it judges the swarm's states (and transitions) only."""
+    disc_grad_penalty: float = 0.0
+    """Beyond the paper: weight of the gradient penalty on expert samples, w/2 E||grad_x D||^2 over the normalised inputs (R1; AMP uses 10)."""
+    critic: str = "local"
+    """The value function's input: local (the policy's own values, paper) or, beyond the paper, swarm (also the swarm features and the episode time: a centralised critic; the deployed policy stays local)."""
+    adversary: str = "gail"
+    """Adversarial imitation algorithm: gail (paper) or airl (Fu et al. 2018, imitation's AIRL with the same discriminator as its reward)."""
     observation: str = "paper"
     """The policy's local observation: paper (the 10 values) or, beyond the paper, heading or heading_patch (the 10 values, the arena-frame heading, a memory of the last coloured patch; swarm_sim_node.observation_sets)."""
     torch_threads: int = 1
@@ -149,6 +164,12 @@ class TrainConfig:
             out.append("disc_drop: the discriminator needs at least one feature group")
         if self.observation not in OBSERVATIONS:
             out.append(f"observation: must be one of {', '.join(OBSERVATIONS)}, got {self.observation!r}")
+        if self.critic not in CRITICS:
+            out.append(f"critic: must be one of {CRITICS}, got {self.critic!r}")
+        if self.adversary not in ADVERSARIES:
+            out.append(f"adversary: must be one of {ADVERSARIES}, got {self.adversary!r}")
+        if not (math.isfinite(self.disc_grad_penalty) and self.disc_grad_penalty >= 0):
+            out.append(f"disc_grad_penalty: must be a number >= 0, got {self.disc_grad_penalty}")
         if self.bc_epochs < 0:
             out.append(f"bc_epochs: must be >= 0, got {self.bc_epochs}")
         if not (math.isfinite(self.disc_input_noise) and self.disc_input_noise >= 0):

@@ -1,10 +1,15 @@
 """Demonstrations for GAIL: rollouts of a demonstration as ``imitation`` trajectories.
 
-Every robot of every rollout is one trajectory: its joint observations (T+1, 33 + K)
+Every robot of every rollout is one trajectory: its joint observations (T+1, 34 + K)
 (local values, its env's features, the local extras of the run's observation set) and its actions (T, 2) normalised to
 ``[-1, 1]`` as the policy acts (:func:`gail_trainer.spaces.to_normalized`), with the
 env's mission reward per step. A :class:`Demonstrations` keeps the trajectories,
 the mission return of each rollout and where they came from (for the plots).
+
+Demonstrations and policies are compared over the same episode: a bag with commands is
+re-executed for exactly the training horizon (``episode_seconds``; commands after it are
+left out, a shorter bag's last commands stay in force to its end), a recorded rollout is
+cut to it (one shorter than the horizon is refused). :func:`horizon_note` says what was done.
 """
 from __future__ import annotations
 
@@ -33,6 +38,10 @@ class Demonstrations:
     """Where they came from (bag paths)."""
     seeds: tuple[int, ...] = ()
     """Spawn seed of each rollout, if known (evaluation reuses them)."""
+    horizon: float = 0.0
+    """Episode length (s) the returns and trajectories cover (0: unknown)."""
+    notes: tuple[str, ...] = ()
+    """How each bag was fitted to the horizon (:func:`horizon_note`), where it was."""
 
     @property
     def n_transitions(self) -> int:
@@ -49,30 +58,63 @@ def from_rollout(rollout, *, source: str, names: Sequence[str] = (), observation
         rollout = dataclasses.replace(rollout, obs=extend_observations(observation, rollout.obs, rollout.theta))
     trajs = rollout_to_trajectories(rollout, action_map=to_normalized)
     return Demonstrations(trajectories=tuple(trajs), returns=tuple(np.asarray(rollout.rewards).sum(0).tolist()),
-                          source=source, names=tuple(names), seeds=tuple(getattr(rollout, "seeds", ())))
+                          source=source, names=tuple(names), seeds=tuple(getattr(rollout, "seeds", ())),
+                          horizon=float(rollout.n_steps * rollout.control_period))
+
+
+def horizon_note(name: str, recorded: float, horizon: float, *, replayed: bool) -> str:
+    """What fitting a bag of ``recorded`` seconds to a ``horizon`` of seconds did ('' if they agree)."""
+    if abs(recorded - horizon) < 1e-6:
+        return ""
+    if replayed:
+        how = ("its commands after that left out" if recorded > horizon
+               else "its last commands held to the end")
+        return f"{name}: recorded {recorded:g} s, re-executed for the training horizon of {horizon:g} s ({how})"
+    return f"{name}: recorded {recorded:g} s, cut to the training horizon of {horizon:g} s"
+
+
+def cut_rollout(rollout, steps: int, *, name: str):
+    """The first ``steps`` control steps of a recorded rollout; ValueError if it has fewer."""
+    if rollout.n_steps < steps:
+        raise ValueError(f"demos: {name} covers {rollout.n_steps * rollout.control_period:g} s, shorter than the "
+                         f"training horizon of {steps * rollout.control_period:g} s; pass --episode-seconds "
+                         f"{rollout.n_steps * rollout.control_period:g} or a longer bag")
+    return dataclasses.replace(rollout, obs=rollout.obs[:steps + 1], features=rollout.features[:steps + 1],
+                               acts=rollout.acts[:steps], rewards=rollout.rewards[:steps],
+                               pos=rollout.pos[:steps + 1], theta=rollout.theta[:steps + 1])
 
 
 SESSION_SOURCES = {"ppo": "ppo", "demo": "scripted", "script": "scripted", "scripted": "scripted"}
 """Bag session ``source`` -> demonstration source; any other (``record``, teleop) is ``human``."""
 
 
-def bag_demonstrations(path, *, mission: str, n_rollouts: int = 5,
-                       seed: int | None = None) -> tuple[object, str]:
-    """The rollout arrays of one demonstration bag and its source (human, scripted or ppo).
+def bag_demonstrations(path, *, mission: str, n_rollouts: int = 5, seed: int | None = None,
+                       horizon: float | None = None) -> tuple[object, str, str]:
+    """The rollout arrays of one demonstration bag, its source (human, scripted or ppo) and its horizon note.
 
     A bag holding selection or beacon commands is re-executed into ``n_rollouts``
     rollouts from ``seed`` (default: the bag's own seed, so rollout 0 re-creates the
-    recorded run); a bag without commands (a PPO rollout, or robots driven by
-    ``cmd_vel``) is one rollout read from its recorded topics.
+    recorded run) for ``horizon`` seconds (default: the recorded length); a bag without
+    commands (a PPO rollout, or robots driven by ``cmd_vel``) is one rollout read from its
+    recorded topics, cut to ``horizon``. The note (:func:`horizon_note`) is '' when the
+    recorded length was the horizon.
     """
     from swarm_bags.trajectories import bag_rollout, bag_script, load_demonstration, recorded_rollout
 
     bag = load_demonstration(path, mission=mission)
+    name = str(bag.name)
     source = SESSION_SOURCES.get(bag.session.source, "human")
     script, _ = bag_script(bag)
     if script.events:
-        return bag_rollout(bag, n_rollouts=n_rollouts, seed=seed, mission=mission), source
-    return recorded_rollout(bag, mission=mission), source
+        rollout = bag_rollout(bag, n_rollouts=n_rollouts, seed=seed, mission=mission, duration=horizon)
+        return rollout, source, horizon_note(name, script.duration, horizon or script.duration, replayed=True)
+    rollout = recorded_rollout(bag, mission=mission)
+    if horizon is None:
+        return rollout, source, ""
+    recorded = rollout.n_steps * rollout.control_period
+    steps = int(round(horizon / rollout.control_period))
+    return (cut_rollout(rollout, steps, name=name), source,
+            horizon_note(name, recorded, horizon, replayed=False))
 
 
 def combine(parts: Sequence[Demonstrations], *, source: str = "") -> Demonstrations:
@@ -80,9 +122,13 @@ def combine(parts: Sequence[Demonstrations], *, source: str = "") -> Demonstrati
     sources = sorted({p.source for p in parts})
     if not source and len(sources) > 1:
         raise ValueError(f"demos: the bags mix demonstration sources {sources}; set --demo-source")
+    horizons = sorted({p.horizon for p in parts})
+    if len(horizons) > 1:
+        raise ValueError(f"demos: the demonstrations cover different horizons {horizons} s")
     return Demonstrations(trajectories=tuple(t for p in parts for t in p.trajectories),
                           returns=tuple(r for p in parts for r in p.returns), source=source or sources[0],
-                          names=tuple(n for p in parts for n in p.names), seeds=tuple(s for p in parts for s in p.seeds))
+                          names=tuple(n for p in parts for n in p.names), seeds=tuple(s for p in parts for s in p.seeds),
+                          horizon=horizons[0], notes=tuple(n for p in parts for n in p.notes))
 
 
 SESSION_FIELDS = {"robots": ("n_robots", "robots"), "control_period": ("control_period", "control period"),
@@ -151,7 +197,8 @@ def fit_to_demonstrations(cfg, *, given: Collection[str] = (), bags: Sequence | 
 
 
 def load_demonstrations(cfg) -> Demonstrations:
-    """The demonstrations of a GAIL configuration: every bag of ``cfg.demos`` (see :func:`bag_demonstrations`).
+    """The demonstrations of a GAIL configuration: every bag of ``cfg.demos`` over the training horizon
+    ``cfg.episode_seconds`` (see :func:`bag_demonstrations`).
 
     Raises ValueError when the bags were recorded with other robots, control period,
     physics step or arena than ``cfg`` (see :func:`fit_to_demonstrations`).
@@ -163,6 +210,8 @@ def load_demonstrations(cfg) -> Demonstrations:
                          f"than the mission's default; pass --arena {bags[0].name}")
     parts = []
     for path, bag in zip(cfg.demos, bags):
-        rollout, source = bag_demonstrations(bag, mission=cfg.mission, n_rollouts=cfg.demo_rollouts)
-        parts.append(from_rollout(rollout, source=source, names=[str(path)], observation=cfg.observation))
+        rollout, source, note = bag_demonstrations(bag, mission=cfg.mission, n_rollouts=cfg.demo_rollouts,
+                                                   horizon=cfg.episode_seconds)
+        part = from_rollout(rollout, source=source, names=[str(path)], observation=cfg.observation)
+        parts.append(dataclasses.replace(part, notes=(note,) if note else ()))
     return combine(parts, source=cfg.demo_source)

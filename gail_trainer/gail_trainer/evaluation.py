@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import json
+import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -115,7 +116,12 @@ def evaluate_run_rollouts(run: str | Path, protection: bool | None = None) -> tu
         rows.extend(EvalRow(str(run), cfg.mission, cfg.algo, source, stage, k, float(r)) for k, r in enumerate(returns))
 
     if cfg.algo == "gail" and files.demonstrations.is_file():
-        add("demonstration", json.loads(files.demonstrations.read_text())["returns"])
+        info = json.loads(files.demonstrations.read_text())
+        horizon = info.get("horizon_seconds")
+        if horizon and abs(horizon - cfg.episode_seconds) > 1e-6:
+            warnings.warn(f"{run}: the demonstration returns cover {horizon:g} s, the policies' "
+                          f"{cfg.episode_seconds:g} s", stacklevel=2)
+        add("demonstration", info["returns"])
     rollouts = {"first": policy_rollout(files.snapshot(0), cfg, seeds, protection),
                 "final": policy_rollout(files.policy, cfg, seeds, protection)}
     for stage, rollout in rollouts.items():

@@ -21,6 +21,9 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
+import torch.nn.functional as F
+from imitation.algorithms.adversarial.airl import AIRL
+from imitation.algorithms.adversarial.common import compute_train_stats
 from imitation.algorithms.adversarial.gail import GAIL
 from imitation.data.rollout import flatten_trajectories
 from imitation.util import logger as imit_logger
@@ -75,10 +78,12 @@ def train_gail(cfg: TrainConfig, demonstrations: Demonstrations, *, backend: Sim
     runner = RoundRunner(cfg=cfg, files=files, model=model, env=env, columns=DISC_COLUMNS, progress=progress)
     extra = runner.restore(lambda path: PPO.load(path, env=env, device="cpu"))
     logger = imit_logger.configure(str(files.tensorboard / "imitation"), ["tensorboard"])
-    gail = GAIL(demonstrations=list(demonstrations.trajectories), demo_batch_size=batch, venv=env,
-                gen_algo=runner.model, reward_net=net, n_disc_updates_per_round=cfg.disc_updates,
-                gen_train_timesteps=cfg.round_timesteps, disc_opt_kwargs={"lr": cfg.disc_lr}, custom_logger=logger,
-                allow_variable_horizon=False, init_tensorboard=False)
+    trainer = ADVERSARIES[cfg.adversary]
+    gail = trainer(demonstrations=list(demonstrations.trajectories), demo_batch_size=batch, venv=env,
+                   gen_algo=runner.model, reward_net=net, n_disc_updates_per_round=cfg.disc_updates,
+                   gen_train_timesteps=cfg.round_timesteps, disc_opt_kwargs={"lr": cfg.disc_lr}, custom_logger=logger,
+                   allow_variable_horizon=False, init_tensorboard=False)
+    gail.grad_penalty = cfg.disc_grad_penalty
     expert = ExpertBatches(demonstrations.trajectories, batch_size=batch, seed=cfg.seed)
     gail._endless_expert_iterator = expert  # imitation's DataLoader iterator cannot be checkpointed
     if extra:
@@ -110,6 +115,56 @@ def train_gail(cfg: TrainConfig, demonstrations: Demonstrations, *, backend: Sim
         return runner.run(train_round, warm_start=warm_start if cfg.bc_epochs else None)
     finally:
         env.close()
+
+
+class PenalisedDiscriminator:
+    """Mixin of an ``imitation`` adversarial trainer: the discriminator's loss gains a gradient penalty.
+
+    ``grad_penalty / 2 * mean over expert samples of ||d logit / d x||^2`` where x is the
+    discriminator's normalised input (R1, Mescheder et al. 2018, as AMP uses it). With
+    ``grad_penalty == 0`` the update is ``imitation``'s own.
+    """
+
+    grad_penalty = 0.0
+
+    def train_disc(self, *, expert_samples=None, gen_samples=None):
+        if not self.grad_penalty:
+            return super().train_disc(expert_samples=expert_samples, gen_samples=gen_samples)
+        net = self._reward_net
+        with self.logger.accumulate_means("disc"):
+            self._disc_opt.zero_grad()
+            for batch in self._make_disc_train_batches(gen_samples=gen_samples, expert_samples=expert_samples):
+                raw, xn = net.normalized_logits(net.inputs(batch["state"], batch["action"], batch["next_state"]))
+                logp = batch["log_policy_act_prob"]
+                logits = raw if logp is None or not isinstance(self, AIRL) else raw - logp
+                labels = batch["labels_expert_is_one"].float()
+                loss = F.binary_cross_entropy_with_logits(logits, labels)
+                expert = labels > 0.5
+                grad, = th.autograd.grad(raw[expert].sum(), xn, create_graph=True)
+                loss = loss + 0.5 * self.grad_penalty * grad[expert].pow(2).sum(dim=1).mean()
+                loss = loss * self.demo_minibatch_size / self.demo_batch_size
+                loss.backward()
+            self._disc_opt.step()
+            self._disc_step += 1
+            with th.no_grad():
+                train_stats = compute_train_stats(logits, batch["labels_expert_is_one"], loss)
+            self.logger.record("global_step", self._global_step)
+            for k, v in train_stats.items():
+                self.logger.record(k, v)
+            self.logger.dump(self._disc_step)
+        return train_stats
+
+
+class SwarmGAIL(PenalisedDiscriminator, GAIL):
+    """``imitation``'s GAIL with the optional gradient penalty."""
+
+
+class SwarmAIRL(PenalisedDiscriminator, AIRL):
+    """``imitation``'s AIRL (Fu et al. 2018) with the optional gradient penalty; the reward net is unshaped."""
+
+
+ADVERSARIES = {"gail": SwarmGAIL, "airl": SwarmAIRL}
+"""TrainConfig.adversary -> trainer class."""
 
 
 class ExpertBatches:
@@ -175,5 +230,6 @@ def behaviour_cloning(cfg: TrainConfig, model: PPO, demonstrations: Demonstratio
 def write_demonstration_info(files: RunFiles, demos: Demonstrations) -> None:
     """Record the demonstrations' source, names and rollout returns next to the run (for evaluation)."""
     info = {"source": demos.source, "names": list(demos.names), "returns": list(demos.returns), "seeds": list(demos.seeds),
-            "rollouts": len(demos.returns), "transitions": demos.n_transitions}
+            "rollouts": len(demos.returns), "transitions": demos.n_transitions, "horizon_seconds": demos.horizon,
+            "horizon_notes": list(demos.notes)}
     files.demonstrations.write_text(json.dumps(info, indent=2) + "\n")

@@ -30,10 +30,12 @@ def runtime_actor(policy: Callable[[np.ndarray], np.ndarray]) -> Actor:
 
 
 def sb3_actor(model, *, deterministic: bool = True) -> Actor:
-    """An actor from an SB3 model of :class:`~gail_trainer.swarm_vec_env.SwarmVecEnv` (normalised actions)."""
+    """An actor from an SB3 model of :class:`~gail_trainer.swarm_vec_env.SwarmVecEnv` (normalised actions).
+
+    Its policy reads only the local values, so the joint observation's episode time is left at 0."""
     def act(local: np.ndarray, features: np.ndarray) -> np.ndarray:
         e, n = local.shape[:2]
-        actions, _ = model.predict(joint_obs(local, features).reshape(e * n, -1), deterministic=deterministic)
+        actions, _ = model.predict(joint_obs(local, features, 0.0).reshape(e * n, -1), deterministic=deterministic)
         return to_physical(actions).reshape(e, n, 2)
     return act
 

@@ -1,8 +1,9 @@
 """Observation and action spaces of one agent slot, and the action scaling.
 
 An agent slot is one robot of one environment. Its observation is the joint vector
-``(33 + K,)`` float32 of :mod:`feature_aggregator.joint_obs`: the robot's 10 local values
-(``LOCAL``), the 23 swarm features of its environment (``SWARM``), then the K extras of its
+``(34 + K,)`` float32 of :mod:`feature_aggregator.joint_obs`: the robot's 10 local values
+(``LOCAL``), the 23 swarm features of its environment (``SWARM``), the episode time (``TIME``, s),
+then the K extras of its
 observation set (:mod:`swarm_sim_node.observation_sets`; none in the paper's).
 
 The policy acts in the normalised box ``[-1, 1]^2``; :func:`to_physical` maps it
@@ -21,7 +22,7 @@ from swarm_sim_node.observation_sets import OBSERVATIONS, check_observation
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
 
 OBS_DIM = len(JOINT_LABELS)
-"""Length of the joint observation (10 local + 23 swarm features)."""
+"""Length of the joint observation (10 local + 23 swarm features + the episode time)."""
 N_LOCAL = LOCAL.stop - LOCAL.start
 N_SWARM = SWARM.stop - SWARM.start
 ACTION_LABELS = ("v", "w")
@@ -32,7 +33,7 @@ _HIGH = np.asarray(ACTION_HIGH, dtype=np.float64)
 
 
 def observation_space(observation: str = "paper") -> spaces.Box:
-    """The joint observation space of observation set ``observation``: (33 + K,) float32, unbounded
+    """The joint observation space of observation set ``observation``: (34 + K,) float32, unbounded
     (features are not normalised)."""
     return spaces.Box(-np.inf, np.inf, shape=(OBS_DIM + len(OBSERVATIONS[check_observation(observation)]),),
                       dtype=np.float32)

@@ -3,8 +3,8 @@
 ``num_envs = E * N`` slots, ordered env-major (slot ``e * N + i`` is robot ``i`` of
 env ``e``). All slots act with the same policy, as the paper's round-robin control
 of every robot by one policy does. Each slot observes its joint observation
-(33 + K float32: 10 local values, the 23 features of its env, the K extras of the task's
-observation set; see :mod:`gail_trainer.spaces`), acts in the normalised box ``[-1, 1]^2`` and receives
+(34 + K float32: 10 local values, the 23 features of its env, the episode time, the K extras of the
+task's observation set; see :mod:`gail_trainer.spaces`), acts in the normalised box ``[-1, 1]^2`` and receives
 the mission reward of its env (shared by the env's robots).
 
 Episodes end for every slot at once after ``task.episode_steps`` steps; they are
@@ -132,4 +132,4 @@ class SwarmVecEnv(VecEnv):
         return out
 
     def _flat(self, local: np.ndarray, feats: np.ndarray) -> np.ndarray:
-        return joint_obs(local, feats).reshape(self.num_envs, -1)
+        return joint_obs(local, feats, self.task.t * self.task.dt).reshape(self.num_envs, -1)

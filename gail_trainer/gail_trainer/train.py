@@ -5,6 +5,7 @@ Used by ``swarmgail train`` and by the ``gail_trainer`` console script (:mod:`.r
 from __future__ import annotations
 
 import contextlib
+import sys
 from pathlib import Path
 
 from .config import TrainConfig
@@ -18,6 +19,8 @@ def train(cfg: TrainConfig, *, demonstrations: Demonstrations | None = None, ove
     """Train ``cfg`` (GAIL from ``cfg.demos`` unless ``demonstrations`` are given, or PPO); the final policy."""
     if cfg.algo == "gail" and demonstrations is None:
         demonstrations = load_demonstrations(cfg)
+        for note in demonstrations.notes:
+            print(f"demonstrations: {note}", file=sys.stderr)
     with contextlib.ExitStack() as stack:
         backend = None
         if cfg.sim == "ros":

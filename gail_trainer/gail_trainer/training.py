@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from .config import TrainConfig
 from .export import export_policy
-from .networks import policy_kwargs
+from .networks import policy_class, policy_kwargs
 from .run_files import CHECKPOINT_FORMAT, RoundLog, RunFiles, snapshot_rounds
 from .sim_backend import LocalSim, SimBackend
 from .swarm_task import SwarmTask, mission_arena
@@ -52,8 +52,8 @@ def make_env(cfg: TrainConfig, backend: SimBackend | None = None) -> SwarmVecEnv
 
 
 def make_ppo(cfg: TrainConfig, env: SwarmVecEnv) -> PPO:
-    """SB3 PPO with the decentralised SwarmGAIL policy (local observation only)."""
-    return PPO("MlpPolicy", env, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
+    """SB3 PPO with the decentralised SwarmGAIL policy (local observation only; the critic as ``cfg.critic``)."""
+    return PPO(policy_class(cfg.critic), env, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
                learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
                clip_range=cfg.clip_range, ent_coef=cfg.ent_coef, seed=cfg.seed, device="cpu", verbose=0,
                policy_kwargs=policy_kwargs(cfg.policy_hidden, log_std_init=cfg.log_std_init,

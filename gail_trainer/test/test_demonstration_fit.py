@@ -11,6 +11,7 @@ from gail_trainer.rollouts import run_policy
 from gail_trainer.swarm_task import default_arena_path, mission_arena
 from swarm_bags.rollout_bag import write_rollout_bag
 from swarm_sim_node.arena import Arena, arena_to_json
+from swarm_sim_node.workspace import BAG_DIR
 from swarmgail.cli import main as swarmgail
 
 MISSION = "full_speed"
@@ -76,15 +77,36 @@ def test_contradictions_name_both_values_and_the_bag(bags):
 def test_train_takes_five_robots_from_the_bag_and_refuses_three(bags, capsys):
     out = bags["root"] / "run5"
     common = ["train", "gail", "--mission", MISSION, "--demos", str(bags["five"]), "--envs", "1", "--timesteps",
-              "255", "--snapshots", "1", "--demo-batch-size", "25", "--no-progress"]
+              "50", "--snapshots", "1", "--demo-batch-size", "25", "--no-progress", "--episode-seconds", "5"]
     assert swarmgail([*common, "--out", str(out)]) == 0
     cfg = json.loads((out / "config.json").read_text())
-    assert cfg["robots"] == 5 and cfg["timesteps"] == 255  # one round of 1 env x 5 robots x 51 steps
+    assert cfg["robots"] == 5 and cfg["timesteps"] == 50  # two rounds of 1 env x 5 robots x 5 steps
     capsys.readouterr()
     assert swarmgail([*common, "--out", str(bags["root"] / "run3"), "--robots", "3"]) == 1
     err = capsys.readouterr().err
     assert f"robots: --robots 3 contradicts {bags['five']}, recorded with robots 5" in err
     assert not (bags["root"] / "run3").exists()
+
+
+def test_demonstrations_cover_the_training_horizon(bags):
+    recorded = load_demonstrations(gail(bags, "three", episode_seconds=3.0))  # a 5 s rollout bag, cut
+    assert recorded.horizon == 3.0 and all(len(t.acts) == 3 for t in recorded.trajectories)
+    assert recorded.notes == (f"{bags['three']}: recorded 5 s, cut to the training horizon of 3 s",)
+    whole = load_demonstrations(gail(bags, "three", episode_seconds=5.0))
+    assert whole.notes == () and np.allclose(recorded.returns, [sum(t.rews[:3]) for t in whole.trajectories[:1]])
+    demo = str(BAG_DIR / "aggregation" / "demo")
+    replayed = load_demonstrations(TrainConfig(algo="gail", mission="aggregation", demos=(demo,), episode_seconds=20.0,
+                                               demo_rollouts=2))
+    assert replayed.horizon == 20.0 and {len(t.acts) for t in replayed.trajectories} == {20}
+    assert replayed.notes == (f"{demo}: recorded 51 s, re-executed for the training horizon of 20 s (its commands "
+                              "after that left out)",)
+
+
+def test_a_recorded_bag_shorter_than_the_training_horizon_is_refused(bags, tmp_path, capsys):
+    assert swarmgail(["train", "gail", "--mission", MISSION, "--demos", str(bags["five"]), "--out",
+                      str(tmp_path / "a"), "--no-progress"]) == 1
+    assert (f"demos: {bags['five']} covers 5 s, shorter than the training horizon of 51 s; pass --episode-seconds 5"
+            in capsys.readouterr().err)
 
 
 def test_errors_name_the_file_the_user_gave(bags, tmp_path, capsys):

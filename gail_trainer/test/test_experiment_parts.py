@@ -113,7 +113,7 @@ def test_discriminator_options_from_the_command_line():
     assert len(net.features) == N_FEATURES - 17
     assert sum(isinstance(m, th.nn.Linear) and hasattr(m, "parametrizations") for m in net.modules()) == 3
     th.manual_seed(0)
-    state, action = th.randn(8, 33), th.randn(8, 2)
+    state, action = th.randn(8, 34), th.randn(8, 2)
     net.eval()
     assert th.equal(net(state, action, state, None), net(state, action, state, None))  # no noise for the reward
     net.train()

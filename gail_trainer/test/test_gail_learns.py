@@ -78,7 +78,7 @@ def margin(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def samples(rollout) -> tuple[th.Tensor, th.Tensor]:
-    """(joint obs (S, 33), normalised actions (S, 2)) of every robot's every step of a rollout."""
+    """(joint obs (S, 34), normalised actions (S, 2)) of every robot's every step of a rollout."""
     trajs = rollout_to_trajectories(rollout, action_map=to_normalized)
     obs = np.concatenate([t.obs[:-1] for t in trajs])
     acts = np.concatenate([t.acts for t in trajs])

@@ -23,7 +23,7 @@ def model():
 
 
 def joint_batch(rng, n=256):
-    obs = np.zeros((n, 33), dtype=np.float32)
+    obs = np.zeros((n, 34), dtype=np.float32)
     obs[:, LOCAL] = rng.uniform(0, 2, (n, 10))
     obs[:, SWARM] = rng.uniform(0, 50, (n, 23))
     return obs

@@ -26,15 +26,15 @@ def _config(tmp_path, **kw) -> TrainConfig:
 def test_demonstrations_carry_the_heading_and_patch_memory_of_their_rollouts():
     cfg = TrainConfig(algo="gail", mission="foraging", demos=(DEMO,), observation="heading_patch")
     demos = load_demonstrations(cfg)
-    rollout, _ = bag_demonstrations(DEMO, mission="foraging", n_rollouts=cfg.demo_rollouts)
+    rollout, _, _ = bag_demonstrations(DEMO, mission="foraging", n_rollouts=cfg.demo_rollouts)
     n = rollout.obs.shape[2]
     for k, traj in enumerate(demos.trajectories):
         e, i = divmod(k, n)
-        assert traj.obs.shape == (rollout.n_steps + 1, 33 + 4)
+        assert traj.obs.shape == (rollout.n_steps + 1, 34 + 4)
         assert np.array_equal(traj.obs[:, :OBS_DIM], rollout.obs[:, e, i])
-        assert np.allclose(traj.obs[:, 33], np.cos(rollout.theta[:, e, i]), atol=1e-6)
-        assert np.allclose(traj.obs[:, 34], np.sin(rollout.theta[:, e, i]), atol=1e-6)
-    black = np.concatenate([t.obs[:, 36] for t in demos.trajectories])
+        assert np.allclose(traj.obs[:, 34], np.cos(rollout.theta[:, e, i]), atol=1e-6)
+        assert np.allclose(traj.obs[:, 35], np.sin(rollout.theta[:, e, i]), atol=1e-6)
+    black = np.concatenate([t.obs[:, 37] for t in demos.trajectories])
     assert 0 < black.mean() < 1  # the foraging loop reaches the source and leaves it for the nest
 
 
@@ -61,9 +61,9 @@ def test_a_heading_policy_trains_exports_and_sees_the_same_on_the_controller(tmp
 
 
 def test_demonstrations_of_another_observation_set_are_refused(tmp_path):
-    rollout, _ = bag_demonstrations(DEMO, mission="foraging", n_rollouts=1)
-    with pytest.raises(ValueError, match="observation: the demonstrations hold 33 values per observation, "
-                                         "observation set 'heading' has 35"):
+    rollout, _, _ = bag_demonstrations(DEMO, mission="foraging", n_rollouts=1)
+    with pytest.raises(ValueError, match="observation: the demonstrations hold 34 values per observation, "
+                                         "observation set 'heading' has 36"):
         train(_config(tmp_path, observation="heading"), demonstrations=from_rollout(rollout, source="scripted"),
               progress=False)
     with pytest.raises(ValueError, match="observation: must be one of paper, heading, heading_patch"):

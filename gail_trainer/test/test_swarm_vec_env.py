@@ -30,7 +30,7 @@ def test_action_scaling_round_trips_and_clips():
 def test_slots_are_env_major_and_share_the_env_reward_and_features():
     env = make_env(envs=4, robots=3)
     obs = env.reset()
-    assert obs.shape == (12, 33) and obs.dtype == np.float32
+    assert obs.shape == (12, 34) and obs.dtype == np.float32
     rng = np.random.default_rng(0)
     obs, rew, done, infos = env.step(rng.uniform(-1, 1, (12, 2)).astype(np.float32))
     feats = obs[:, SWARM].reshape(4, 3, 23)
@@ -51,7 +51,7 @@ def test_episodes_end_together_with_terminal_observation_and_return():
         obs, rew, done, infos = env.step(acts)
         total += rew.reshape(2, 3)[:, 0]
         assert done.all() == (t == 4)
-    assert all(info["TimeLimit.truncated"] and info["terminal_observation"].shape == (33,) for info in infos)
+    assert all(info["TimeLimit.truncated"] and info["terminal_observation"].shape == (34,) for info in infos)
     assert [i for i, info in enumerate(infos) if "episode" in info] == [0, 3]
     assert np.allclose([infos[0]["episode"]["r"], infos[3]["episode"]["r"]], total, atol=1e-5)
     assert np.allclose(env.pop_returns(), total, atol=1e-5) and env.pop_returns() == []
@@ -92,7 +92,7 @@ def test_policy_rollout_matches_the_demonstration_pipeline():
 def test_shards_split_the_envs_and_step_like_one_sim():
     env = make_env(envs=4, shards=(1, 3), seed=2)
     obs = env.reset()
-    assert obs.shape == (12, 33)
+    assert obs.shape == (12, 34)
     obs2 = env.step(np.zeros((12, 2), dtype=np.float32))[0]
     assert np.isfinite(obs2).all()
     with pytest.raises(ValueError, match="cmd must be shaped"):

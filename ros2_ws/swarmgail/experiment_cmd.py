@@ -36,6 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--missions", default="all", help=f"comma-separated missions or all ({', '.join(MISSIONS)})")
     parser.add_argument("--sources", default=",".join(SOURCES), help="demonstration sources: scripted, ppo")
     parser.add_argument("--runs", type=int, default=None, help="GAIL runs (seeds) per cell (default: 5, quick: 2)")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="seeds of every cell: FIRST_SEED .. FIRST_SEED + runs - 1 (default 0; e.g. 100 for held-out seeds)")
     parser.add_argument("--variants", default="paper",
                         help=f"trainer variants, comma-separated or all ({', '.join(VARIANTS)}; default paper)")
     parser.add_argument("--out", required=True, help="experiment directory (results/NAME)")
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         spec = ExperimentSpec(out=args.out, missions=_names(args.missions, MISSIONS),
-                              sources=_names(args.sources, ("scripted", "ppo")), runs=args.runs,
+                              sources=_names(args.sources, ("scripted", "ppo")), runs=args.runs, first_seed=args.first_seed,
                               preset="quick" if args.quick else "full", variants=_names(args.variants, VARIANTS),
                               scale_robots=tuple(int(n) for n in args.scale_robots.split(",") if n.strip()))
     except ValueError as exc:

@@ -206,6 +206,10 @@ def format_size(n: int) -> str:
     return f"{n / 1e6:.2f} MB" if n >= 1e5 else f"{n / 1e3:.1f} kB"
 
 
+TRAINING_STEPS = 51
+"""Control periods of the trainer's default episode (51 s of 1 s), the horizon its returns cover."""
+
+
 def format_info(info: BagInfo) -> str:
     """Human-readable report, one topic per line."""
     state = "closed and indexed" if info.closed and info.indexed else "closed, no index" if info.closed else "NOT closed"
@@ -217,7 +221,11 @@ def format_info(info: BagInfo) -> str:
         lines.append("mission:   unknown (no session)")
     lines.append(f"duration:  {info.duration_s:.2f} s   messages: {info.message_count}")
     if info.return_ is not None:
-        lines.append(f"return:    {info.return_:.4g}   (sum of {info.reward_count} /swarm/reward messages)")
+        lines.append(f"return:    {info.return_:.4g}   (sum of {info.reward_count} /swarm/reward messages, one a control "
+                     f"period)")
+        if info.reward_count != TRAINING_STEPS:
+            lines.append(f"           not comparable with a training episode's ({TRAINING_STEPS} control periods): "
+                         f"`swarmgail train gail` re-executes or cuts the bag to its horizon")
     else:
         lines.append("return:    unknown (no /swarm/reward messages)")
     lines.append("topics:")

@@ -5,7 +5,7 @@ trainer's ``gail_trainer.demonstrations.from_rollout`` takes either) and, as
 ``imitation`` trajectories, one :class:`~imitation.data.types.TrajectoryWithRew` per
 robot per rollout (``terminal=True``) whose observation is the joint vector of
 :mod:`feature_aggregator.joint_obs` (the robot's 10 local values, then the 23 swarm
-features: 33 values per control step) and whose action is the robot's mean (v m/s,
+features and the episode time: 34 values per control step) and whose action is the robot's mean (v m/s,
 w rad/s) command over the control period (physical units, not normalised).
 
 Re-execution (:func:`bag_rollout`, :func:`bag_rollouts`): the accepted
@@ -182,7 +182,7 @@ def bag_rollout(path: str | Path | Bag, *, n_rollouts: int = 5, seed: int | None
 def rollout_to_trajectories(rollout: Rollout, *, action_map=None) -> list[TrajectoryWithRew]:
     """One trajectory per (rollout, robot), env-major (robot i of rollout e at e*N + i).
 
-    Joint obs (T+1, 33 + K), acts (T, 2) physical (v m/s, w rad/s) or ``action_map(acts)``
+    Joint obs (T+1, 34 + K) (time: step x the rollout's control period), acts (T, 2) physical (v m/s, w rad/s) or ``action_map(acts)``
     (the trainer passes its normalisation), rewards (T,) of the robot's env.
     """
     obs, features, acts, rewards = (np.asarray(a) for a in (rollout.obs, rollout.features, rollout.acts,
@@ -191,7 +191,8 @@ def rollout_to_trajectories(rollout: Rollout, *, action_map=None) -> list[Trajec
     if features.shape[:2] != (t1, e) or acts.shape[:3] != (t1 - 1, e, n) or rewards.shape != (t1 - 1, e):
         raise ValueError(f"rollout arrays disagree: obs {obs.shape}, features {features.shape}, acts {acts.shape}, "
                          f"rewards {rewards.shape} (need (T+1,E,N,10), (T+1,E,23), (T,E,N,2), (T,E))")
-    joint = joint_obs(obs, features)
+    clock = np.arange(t1, dtype=np.float64)[:, None] * float(rollout.control_period)
+    joint = joint_obs(obs, features, clock)
     acts = np.asarray(acts if action_map is None else action_map(acts), dtype=np.float32)
     rews = rewards.astype(np.float32)
     return [TrajectoryWithRew(obs=joint[:, k, i], acts=acts[:, k, i], infos=None, terminal=True, rews=rews[:, k])

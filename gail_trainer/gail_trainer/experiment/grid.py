@@ -43,6 +43,10 @@ OBSERVATION_TARGETS = {"foraging": SOURCES}
 """(mission, sources) of the richer local observations: Foraging, which the paper thought unobservable."""
 
 
+TRANSITION_TIME_GP = {"disc_transition": True, "disc_time": True, "disc_grad_penalty": 10.0}
+"""A discriminator over transitions and time with a gradient penalty on expert samples (as AMP's)."""
+
+
 @dataclass(frozen=True)
 class Variant:
     """Trainer options and the grid cells they run on (None: every cell)."""
@@ -64,6 +68,11 @@ VARIANTS: dict[str, Variant] = {
     "heading": Variant({"observation": "heading"}, OBSERVATION_TARGETS),
     "heading_patch": Variant({"observation": "heading_patch"}, OBSERVATION_TARGETS),
     "heading_patch_bc": Variant({"observation": "heading_patch", "bc_epochs": 20}, OBSERVATION_TARGETS),
+    "critic": Variant({"critic": "swarm"}, None),
+    "tt_gp": Variant(TRANSITION_TIME_GP, None),
+    "tt_gp_critic": Variant({**TRANSITION_TIME_GP, "critic": "swarm"}, None),
+    "tt_gp_critic_bc": Variant({**TRANSITION_TIME_GP, "critic": "swarm", "bc_epochs": 20}, None),
+    "airl": Variant({"adversary": "airl"}, None),
 }
 """The named trainer variants (``budget_factor`` multiplies the preset's timesteps; ``no_<group>``: the
 discriminator does not see that feature group; ``heading*``: the policy observes more than the paper's 10
@@ -115,13 +124,15 @@ class Job:
 
 @dataclass(frozen=True)
 class ExperimentSpec:
-    """What to run: missions x sources x runs (seeds 0..runs-1) for each variant, at a preset's budget."""
+    """What to run: missions x sources x runs (seeds first_seed..) for each variant, at a preset's budget."""
 
     out: str
     missions: tuple[str, ...] = MISSIONS
     sources: tuple[str, ...] = SOURCES
     runs: int | None = None
     """Seeds per cell (default: the preset's)."""
+    first_seed: int = 0
+    """The cells' seeds are first_seed .. first_seed + runs - 1 (held-out seeds: not those a configuration was chosen on)."""
     preset: str = "full"
     variants: tuple[str, ...] = ("paper",)
     eval_episodes: int = 5
@@ -143,6 +154,8 @@ class ExperimentSpec:
             problems.append(f"preset: unknown {self.preset!r}; expected one of {', '.join(PRESETS)}")
         if any(n < 2 for n in self.scale_robots):
             problems.append(f"scale_robots: swarm sizes must be >= 2, got {list(self.scale_robots)}")
+        if self.first_seed < 0:
+            problems.append(f"first_seed: must be >= 0, got {self.first_seed}")
         if self.runs is not None and self.runs < 1:
             problems.append(f"runs: must be >= 1, got {self.runs}")
         if not (self.missions and self.sources and self.variants):
@@ -153,6 +166,11 @@ class ExperimentSpec:
     @property
     def n_runs(self) -> int:
         return self.runs if self.runs is not None else PRESETS[self.preset].runs
+
+    @property
+    def seeds(self) -> range:
+        """The GAIL seeds of every cell."""
+        return range(self.first_seed, self.first_seed + self.n_runs)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -217,7 +235,7 @@ def build_jobs(spec: ExperimentSpec) -> list[Job]:
     for mission in dict.fromkeys(m for _, m, _ in grid):
         jobs.append(Job(f"trivial/{mission}", "trivial",
                         {"mission": mission, "out": str(trivial_dir(out, mission)), "episodes": spec.trivial_episodes}))
-    for seed, (variant, mission, source) in ((k, c) for k in range(spec.n_runs) for c in grid):
+    for seed, (variant, mission, source) in ((k, c) for k in spec.seeds for c in grid):
         if source == "ppo":
             demos = tuple(str(ppo_dir(out, mission) / "demos" / f"rollout_{k}") for k in range(spec.eval_episodes))
             deps: tuple[str, ...] = (f"ppo/{mission}",)

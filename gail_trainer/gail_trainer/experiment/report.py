@@ -225,7 +225,7 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
     """Write ``REPORT.md``, ``scores.csv`` and ``plots/`` into ``spec.out``; the report's path."""
     out = Path(spec.out)
     jobs = build_jobs(spec)
-    seeds = range(spec.n_runs)
+    seeds = spec.seeds
     trivial = {m: load_trivial(out, m) for m in dict.fromkeys(m for _, m, _ in cells(spec))}
     summaries = [summarise(load_cell(out, v, m, s, seeds), *trivial[m]) for v, m, s in cells(spec)]
     plots = out / "plots"
@@ -241,7 +241,7 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
              f"Generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `swarmgail experiment` "
              f"(`gail_trainer.experiment`): `{spec_command(spec)}`.", "",
              f"- preset **{spec.preset}**: missions {', '.join(spec.missions)}; sources {', '.join(spec.sources)}; "
-             f"{spec.n_runs} runs (seeds 0..{spec.n_runs - 1}) per cell; variants {', '.join(spec.variants)}; "
+             f"{spec.n_runs} runs (seeds {spec.seeds[0]}..{spec.seeds[-1]}) per cell; variants {', '.join(spec.variants)}; "
              f"{spec.eval_episodes} evaluations per policy; {spec.trivial_episodes} episodes per trivial policy.",
              f"- jobs done: {n_done} of {len(jobs)}"
              + ("" if n_done == len(jobs) else " — **the grid is incomplete; the tables show what ran**") + ".",
@@ -338,7 +338,7 @@ def scaling_lines(spec: ExperimentSpec) -> list[str]:
         ref_path = scaling_dir(spec.out, mission) / SCALING_CSV
         refs = read_rows(ref_path) if ref_path.is_file() else []
         for source in spec.sources:
-            runs = [run_dir(spec.out, "paper", mission, source, s) / SCALING_CSV for s in range(spec.n_runs)]
+            runs = [run_dir(spec.out, "paper", mission, source, s) / SCALING_CSV for s in spec.seeds]
             rows = [read_rows(p) for p in runs if p.is_file()]
             if not rows:
                 continue
