@@ -112,15 +112,15 @@ class TrainConfig:
     """Feature groups the discriminator does not see, comma-separated: speed, grouping, coverage, visits, travel."""
     bc_epochs: int = 0
     """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
-    disc_transition: bool = False
-    """Beyond the paper: the discriminator also sees the change of the swarm features over the step (GAIfO, AMP)."""
-    disc_time: bool = False
-    """Beyond the paper: the discriminator also sees the episode time (s)."""
-    disc_action: bool = True
-    """The discriminator sees the focal robot's action (paper); off: it judges the swarm's states (and transitions) only."""
-    disc_grad_penalty: float = 0.0
-    """Beyond the paper: weight of the gradient penalty on expert samples, w/2 E||grad_x D||^2 over the normalised inputs (R1; AMP uses 10)."""
-    critic: str = "local"
+    disc_transition: bool = True
+    """Beyond the paper (paper: off): the discriminator also sees the change of the swarm features over the step (GAIfO, AMP)."""
+    disc_time: bool = True
+    """Beyond the paper (paper: off): the discriminator also sees the episode time (s)."""
+    disc_action: bool = False
+    """The discriminator sees the focal robot's action (paper: on); off: it judges the swarm's state transitions only."""
+    disc_grad_penalty: float = 10.0
+    """Beyond the paper (paper: 0): weight of the gradient penalty on expert samples, w/2 E||grad_x D||^2 over the normalised inputs (R1; AMP uses 10)."""
+    critic: str = "swarm"
     """The value function's input: local (the policy's own values, paper) or, beyond the paper, swarm (also the swarm features and the episode time: a centralised critic; the deployed policy stays local)."""
     adversary: str = "gail"
     """Adversarial imitation algorithm: gail (paper) or airl (Fu et al. 2018, imitation's AIRL with the same discriminator as its reward)."""
@@ -262,8 +262,28 @@ def field_docs(cls=TrainConfig) -> dict[str, str]:
     return docs
 
 
+PAPER_OPTIONS = {"disc_transition": False, "disc_time": False, "disc_action": True, "disc_grad_penalty": 0.0,
+                 "critic": "local", "adversary": "gail", "bc_epochs": 0, "observation": "paper"}
+"""The paper's value of every option on which the project's default differs or goes beyond it."""
+PRESETS = {"default": {}, "paper": PAPER_OPTIONS}
+"""Named starting points of a configuration: ``default`` (TrainConfig's own defaults) and ``paper``
+(Kraus & Kuckling's configuration); options given explicitly override the preset."""
+
+
+def preset_config(preset: str = "default", **fields) -> TrainConfig:
+    """A :class:`TrainConfig` from preset ``preset`` of :data:`PRESETS` with ``fields`` on top."""
+    if preset not in PRESETS:
+        raise ValueError(f"preset: must be one of {', '.join(PRESETS)}, got {preset!r}")
+    return TrainConfig(**{**PRESETS[preset], **fields})
+
+
 def add_config_arguments(parser: argparse.ArgumentParser, *, algo: str, skip: tuple[str, ...] = ("algo",)) -> None:
-    """Add one ``--option`` per :class:`TrainConfig` field (defaults shown); ``algo`` fixes the algorithm."""
+    """Add one ``--option`` per :class:`TrainConfig` field (defaults shown) and ``--preset``; ``algo`` fixes the
+    algorithm."""
+    parser.add_argument("--preset", choices=tuple(PRESETS), default="default",
+                        help="starting configuration: default (the project's) or paper (Kraus & Kuckling's: "
+                             + ", ".join(f"{k} {_shown(v)}" for k, v in PAPER_OPTIONS.items())
+                             + "); options given explicitly override it (default: default)")
     docs = field_docs()
     hints = typing.get_type_hints(TrainConfig)
     defaults = TrainConfig(algo="ppo")
@@ -292,10 +312,11 @@ def _shown(default) -> str:
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
-    """The :class:`TrainConfig` of parsed :func:`add_config_arguments` options (unset ones keep defaults)."""
+    """The :class:`TrainConfig` of parsed :func:`add_config_arguments` options (unset ones keep the preset's
+    values, else the defaults)."""
     values = {f.name: getattr(args, f.name) for f in dataclasses.fields(TrainConfig)
               if getattr(args, f.name, None) is not None}
-    return TrainConfig(**values)
+    return preset_config(getattr(args, "preset", "default"), **values)
 
 
 def explicit_fields(args: argparse.Namespace) -> set[str]:

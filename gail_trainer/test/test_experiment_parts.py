@@ -50,7 +50,7 @@ def test_variants_run_on_the_missions_the_paper_could_not_imitate():
         "observation"] == "heading_patch"
 
 
-@pytest.mark.parametrize("bad, field", [({"missions": ("swimming",)}, "missions"), ({"sources": ("human",)}, "sources"),
+@pytest.mark.parametrize("bad, field", [({"missions": ("swimming",)}, "missions"), ({"sources": ("teleop",)}, "sources"),
                                         ({"variants": ("magic",)}, "variants"), ({"runs": 0}, "runs")])
 def test_bad_spec_names_the_field(bad, field):
     with pytest.raises(ValueError, match=field):

@@ -1,5 +1,10 @@
 """GAIL learns: a short run on a shipped bag beats its initial policy and the trivial policies.
 
+Two cells. Controlled Speed with the paper's configuration, and Aggregation from the scripted
+bag with the project's default, a cell the paper's configuration cannot imitate (it stands
+still: 0.53, and below standing still, in ``results/paper``): there the final policy must beat
+standing still by three standard errors on held-out spawn seeds.
+
 Mission: Controlled Speed (reward ``-|0.1 - mean v|`` per step, demonstration: Random
 capped at 0.11 m/s, return about -0.7). Its trivial policies are bad in opposite
 directions: standing still (-5.1) and the Random behaviour at full speed (-7.8), so a
@@ -28,7 +33,7 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from gail_trainer.config import TrainConfig
+from gail_trainer.config import TrainConfig, preset_config
 from gail_trainer.demonstrations import load_demonstrations
 from gail_trainer.evaluation import evaluate_policy, policy_rollout
 from gail_trainer.networks import SwarmDiscriminator
@@ -51,9 +56,10 @@ HELD_OUT_SEED = 1000
 
 
 def config(out, seed: int) -> TrainConfig:
-    return TrainConfig(algo="gail", mission=MISSION, out=str(out), demos=(str(BAG),), seed=seed,
-                       envs=ENVS, robots=ROBOTS, timesteps=ENVS * ROBOTS * 51 * ROUNDS, snapshots=ROUNDS,
-                       demo_batch_size=128, disc_updates=8, disc_lr=1e-3, n_epochs=10, learning_rate=2e-3)
+    """The paper's configuration (its discriminator sees the features and the action) at a small budget."""
+    return preset_config("paper", algo="gail", mission=MISSION, out=str(out), demos=(str(BAG),), seed=seed,
+                         envs=ENVS, robots=ROBOTS, timesteps=ENVS * ROBOTS * 51 * ROUNDS, snapshots=ROUNDS,
+                         demo_batch_size=128, disc_updates=8, disc_lr=1e-3, n_epochs=10, learning_rate=2e-3)
 
 
 @pytest.fixture(scope="module")
@@ -134,3 +140,23 @@ def test_gail_beats_its_initial_policy_and_the_trivial_policies(seed, demonstrat
     print(f"seed {seed}: held-out discriminator AUC {initial_auc:.3f} against the initial policy, "
           f"{final_auc:.3f} against the final one, on {n} + {n} samples")
     assert initial_auc > 0.5 + 3 * chance_auc_sd(n, n), f"held-out discriminator AUC {initial_auc:.3f} ({n} + {n})"
+
+
+AGGREGATION_ROUNDS, AGGREGATION_ENVS = 30, 16
+"""30 rounds of 16 envs (73,440 agent steps, 7 % of the full budget)."""
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_default_imitates_aggregation_from_the_scripted_bag_and_beats_standing_still(seed, tmp_path):
+    mission = "aggregation"
+    cfg = TrainConfig(algo="gail", mission=mission, out=str(tmp_path / "run"), demos=(str(BAG_DIR / mission / "demo"),),
+                      seed=seed, envs=AGGREGATION_ENVS, timesteps=AGGREGATION_ENVS * ROBOTS * 51 * AGGREGATION_ROUNDS,
+                      snapshots=5, disc_updates=8, disc_lr=1e-3, n_epochs=10, learning_rate=2e-3)
+    train(cfg, progress=False)
+    final = evaluate_policy(RunFiles(cfg.out).policy, cfg, EVAL_SEEDS)
+    still = rollout_script(demo_script("standing_still", n_robots=ROBOTS), arena=mission_arena(mission),
+                           n_envs=len(EVAL_SEEDS), n_robots=ROBOTS, seeds=EVAL_SEEDS, mission=mission).returns
+    print(f"seed {seed}: final {final.mean():.1f} ± {final.std():.1f}, standing still {still.mean():.1f} ± "
+          f"{still.std():.1f}")
+    assert final.mean() > still.mean() + margin(final, still), \
+        f"final {final.mean():.1f} ± {final.std():.1f} does not beat standing still {still.mean():.1f} ± {still.std():.1f}"

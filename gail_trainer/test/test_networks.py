@@ -4,7 +4,7 @@ import pytest
 import torch as th
 
 from feature_aggregator.joint_obs import LOCAL, SWARM
-from gail_trainer.config import TrainConfig
+from gail_trainer.config import preset_config
 from gail_trainer.export import export_policy, runtime_policy
 from gail_trainer.networks import SwarmDiscriminator
 from gail_trainer.spaces import action_space, observation_space, to_physical
@@ -14,7 +14,7 @@ from turtlebot_controller.policy_runtime import PolicyFormatError, load_policy
 
 @pytest.fixture(scope="module")
 def model():
-    cfg = TrainConfig(algo="ppo", mission="full_speed", out="unused", envs=2, timesteps=10_000)
+    cfg = preset_config("paper", algo="ppo", mission="full_speed", out="unused", envs=2, timesteps=10_000)
     m = make_ppo(cfg, make_env(cfg))
     with th.no_grad():  # move the weights away from SB3's tiny initial action layer
         for p in m.policy.parameters():
@@ -38,7 +38,7 @@ def test_policy_ignores_the_swarm_features_but_not_the_local_values(model):
     act = model.predict(obs, deterministic=True)[0]
     assert np.array_equal(model.predict(other_swarm, deterministic=True)[0], act)
     assert not np.allclose(model.predict(other_local, deterministic=True)[0], act)
-    with th.no_grad():  # the value function (shared extractor) too
+    with th.no_grad():  # the paper's value function (shared extractor) too
         v = model.policy.predict_values(th.as_tensor(obs))
         assert th.equal(model.policy.predict_values(th.as_tensor(other_swarm)), v)
 

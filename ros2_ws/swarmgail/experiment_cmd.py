@@ -31,10 +31,12 @@ def _interrupt(signum, frame) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from gail_trainer.experiment.grid import SOURCES, VARIANTS
+    from gail_trainer.experiment.grid import PAPER_SOURCES, SOURCES, VARIANTS
 
     parser.add_argument("--missions", default="all", help=f"comma-separated missions or all ({', '.join(MISSIONS)})")
-    parser.add_argument("--sources", default=",".join(SOURCES), help="demonstration sources: scripted, ppo")
+    parser.add_argument("--sources", default=",".join(PAPER_SOURCES),
+                        help=f"demonstration sources: {', '.join(SOURCES)} (human: the shipped hand demonstrations "
+                             "bags/<mission>/hand, where there is one; default scripted,ppo)")
     parser.add_argument("--runs", type=int, default=None, help="GAIL runs (seeds) per cell (default: 5, quick: 2)")
     parser.add_argument("--first-seed", type=int, default=0,
                         help="seeds of every cell: FIRST_SEED .. FIRST_SEED + runs - 1 (default 0; e.g. 100 for held-out seeds)")
@@ -53,14 +55,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from gail_trainer.experiment import run_experiment
     from gail_trainer.experiment.engine import ExperimentConflict
-    from gail_trainer.experiment.grid import VARIANTS, ExperimentSpec
+    from gail_trainer.experiment.grid import SOURCES, VARIANTS, ExperimentSpec
     from gail_trainer.experiment.report import write_report
     from gail_trainer.experiment.engine import EngineStartError
     from gail_trainer.run_files import RunConflict
 
     try:
         spec = ExperimentSpec(out=args.out, missions=_names(args.missions, MISSIONS),
-                              sources=_names(args.sources, ("scripted", "ppo")), runs=args.runs, first_seed=args.first_seed,
+                              sources=_names(args.sources, SOURCES), runs=args.runs, first_seed=args.first_seed,
                               preset="quick" if args.quick else "full", variants=_names(args.variants, VARIANTS),
                               scale_robots=tuple(int(n) for n in args.scale_robots.split(",") if n.strip()))
     except ValueError as exc:

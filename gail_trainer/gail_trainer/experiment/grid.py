@@ -30,16 +30,25 @@ from pathlib import Path
 
 from swarm_sim_node.missions import MISSIONS
 
-from ..config import TrainConfig
+from ..config import PAPER_OPTIONS, TrainConfig
 
-SOURCES = ("scripted", "ppo")
-"""Demonstration sources of the grid: the shipped (scripted) bags and PPO rollouts."""
-VARIANT_TARGETS = {"controlled_speed": SOURCES, "dispersion": SOURCES, "foraging": SOURCES, "aggregation": SOURCES}
+SOURCES = ("scripted", "ppo", "human")
+"""Demonstration sources of the grid: the shipped scripted bags (``bags/<mission>/demo``), PPO rollouts, and the
+shipped hand demonstrations recorded through the browser tool (``bags/<mission>/hand``, where there is one)."""
+PAPER_SOURCES = ("scripted", "ppo")
+"""The paper's sources (the default of ``swarmgail experiment``)."""
+
+
+def hand_bag(mission: str) -> Path:
+    """The shipped hand demonstration of ``mission`` (it may not exist)."""
+    from swarm_sim_node.workspace import BAG_DIR
+    return BAG_DIR / mission / "hand"
+VARIANT_TARGETS = {m: PAPER_SOURCES for m in ("controlled_speed", "dispersion", "foraging", "aggregation")}
 """(mission, sources) the beyond-paper variants run on: what the paper could not imitate (and Aggregation from
 PPO demonstrations, which the paper imitated but that falls short of the best trivial policy's score here)."""
 ABLATION_TARGETS = {"aggregation": ("scripted",), "dispersion": ("scripted",)}
 """(mission, sources) of the feature-group ablation."""
-OBSERVATION_TARGETS = {"foraging": SOURCES}
+OBSERVATION_TARGETS = {"foraging": PAPER_SOURCES}
 """(mission, sources) of the richer local observations: Foraging, which the paper thought unobservable."""
 
 
@@ -56,25 +65,35 @@ class Variant:
 
 
 VARIANTS: dict[str, Variant] = {
-    "paper": Variant({}, None),
-    "spectral_norm": Variant({"disc_spectral_norm": True}, VARIANT_TARGETS),
-    "input_noise": Variant({"disc_input_noise": 0.5}, VARIANT_TARGETS),
-    "bc_warm_start": Variant({"bc_epochs": 20}, VARIANT_TARGETS),
-    "long": Variant({"budget_factor": 3}, VARIANT_TARGETS),
-    "long_bc": Variant({"budget_factor": 3, "bc_epochs": 20}, VARIANT_TARGETS),
-    "longer_bc": Variant({"budget_factor": 10, "bc_epochs": 20}, VARIANT_TARGETS),
-    **{f"no_{group}": Variant({"disc_drop": (group,)}, ABLATION_TARGETS)
+    "default": Variant({}, None),
+    "paper": Variant(PAPER_OPTIONS, None),
+    "spectral_norm": Variant({**PAPER_OPTIONS, "disc_spectral_norm": True}, VARIANT_TARGETS),
+    "input_noise": Variant({**PAPER_OPTIONS, "disc_input_noise": 0.5}, VARIANT_TARGETS),
+    "bc_warm_start": Variant({**PAPER_OPTIONS, "bc_epochs": 20}, VARIANT_TARGETS),
+    "long": Variant({**PAPER_OPTIONS, "budget_factor": 3}, VARIANT_TARGETS),
+    "long_bc": Variant({**PAPER_OPTIONS, "budget_factor": 3, "bc_epochs": 20}, VARIANT_TARGETS),
+    "longer_bc": Variant({**PAPER_OPTIONS, "budget_factor": 10, "bc_epochs": 20}, VARIANT_TARGETS),
+    **{f"no_{group}": Variant({**PAPER_OPTIONS, "disc_drop": (group,)}, ABLATION_TARGETS)
        for group in ("speed", "grouping", "coverage", "visits", "travel")},
-    "heading": Variant({"observation": "heading"}, OBSERVATION_TARGETS),
-    "heading_patch": Variant({"observation": "heading_patch"}, OBSERVATION_TARGETS),
-    "heading_patch_bc": Variant({"observation": "heading_patch", "bc_epochs": 20}, OBSERVATION_TARGETS),
-    "critic": Variant({"critic": "swarm"}, None),
-    "tt_gp": Variant(TRANSITION_TIME_GP, None),
-    "tt_gp_critic": Variant({**TRANSITION_TIME_GP, "critic": "swarm"}, None),
-    "tt_gp_critic_bc": Variant({**TRANSITION_TIME_GP, "critic": "swarm", "bc_epochs": 20}, None),
-    "airl": Variant({"adversary": "airl"}, None),
+    "heading": Variant({**PAPER_OPTIONS, "observation": "heading"}, OBSERVATION_TARGETS),
+    "heading_patch": Variant({**PAPER_OPTIONS, "observation": "heading_patch"}, OBSERVATION_TARGETS),
+    "heading_patch_bc": Variant({**PAPER_OPTIONS, "observation": "heading_patch", "bc_epochs": 20}, OBSERVATION_TARGETS),
+    "critic": Variant({**PAPER_OPTIONS, "critic": "swarm"}, None),
+    "tt_gp": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP}, None),
+    "tt_gp_critic": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "critic": "swarm"}, None),
+    "tt_gp_critic_bc": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "critic": "swarm", "bc_epochs": 20}, None),
+    "states": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "disc_action": False}, None),
+    "states_critic": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "disc_action": False, "critic": "swarm"}, None),
+    "states_critic_bc": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "disc_action": False, "critic": "swarm",
+                                 "bc_epochs": 20}, None),
+    "states_critic_hp": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "disc_action": False, "critic": "swarm",
+                                 "observation": "heading_patch"}, None),
+    "states_critic_gp1": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "disc_action": False, "critic": "swarm",
+                                  "disc_grad_penalty": 1.0}, None),
+    "airl": Variant({**PAPER_OPTIONS, "adversary": "airl"}, None),
 }
-"""The named trainer variants (``budget_factor`` multiplies the preset's timesteps; ``no_<group>``: the
+"""The named trainer variants: ``default`` is TrainConfig's defaults, ``paper`` the paper's configuration and every
+other variant the paper's with some options changed (``budget_factor`` multiplies the preset's timesteps; ``no_<group>``: the
 discriminator does not see that feature group; ``heading*``: the policy observes more than the paper's 10
 values, :mod:`swarm_sim_node.observation_sets`)."""
 
@@ -128,7 +147,7 @@ class ExperimentSpec:
 
     out: str
     missions: tuple[str, ...] = MISSIONS
-    sources: tuple[str, ...] = SOURCES
+    sources: tuple[str, ...] = PAPER_SOURCES
     runs: int | None = None
     """Seeds per cell (default: the preset's)."""
     first_seed: int = 0
@@ -205,6 +224,8 @@ def cells(spec: ExperimentSpec) -> list[tuple[str, str, str]]:
         for mission in spec.missions:
             for source in spec.sources:
                 targets = VARIANTS[variant].targets
+                if source == "human" and not (hand_bag(mission) / "metadata.yaml").is_file():
+                    continue
                 if targets is None or source in targets.get(mission, ()):
                     out.append((variant, mission, source))
     return out
@@ -231,7 +252,8 @@ def build_jobs(spec: ExperimentSpec) -> list[Job]:
     ppo_missions = sorted({m for _, m, s in grid if s == "ppo"}, key=MISSIONS.index)
     for mission in ppo_missions:
         jobs.append(Job(f"ppo/{mission}", "ppo", {"config": _config(spec, "ppo", mission=mission,
-                                                                     out=str(ppo_dir(out, mission)))}))
+                                                                     out=str(ppo_dir(out, mission)),
+                                                                     **PAPER_OPTIONS)}))
     for mission in dict.fromkeys(m for _, m, _ in grid):
         jobs.append(Job(f"trivial/{mission}", "trivial",
                         {"mission": mission, "out": str(trivial_dir(out, mission)), "episodes": spec.trivial_episodes}))
@@ -239,6 +261,8 @@ def build_jobs(spec: ExperimentSpec) -> list[Job]:
         if source == "ppo":
             demos = tuple(str(ppo_dir(out, mission) / "demos" / f"rollout_{k}") for k in range(spec.eval_episodes))
             deps: tuple[str, ...] = (f"ppo/{mission}",)
+        elif source == "human":
+            demos, deps = (str(hand_bag(mission)),), ()
         else:
             demos, deps = (str(BAG_DIR / mission / "demo"),), ()
         name = f"{variant}/{mission}/{source}/{seed}"
