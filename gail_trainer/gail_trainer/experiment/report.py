@@ -192,6 +192,8 @@ def spec_command(spec: ExperimentSpec) -> str:
     parts = ["swarmgail experiment", f"--missions {','.join(spec.missions)}", f"--sources {','.join(spec.sources)}"]
     if spec.runs is not None:
         parts.append(f"--runs {spec.runs}")
+    if spec.first_seed:
+        parts.append(f"--first-seed {spec.first_seed}")
     if spec.variants != ("paper",):
         parts.append(f"--variants {','.join(spec.variants)}")
     if spec.scale_robots:
@@ -221,15 +223,18 @@ def _f(x: float) -> str:
     return f"{x:.2f}" if np.isfinite(x) else "-"
 
 
-def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
-    """Write ``REPORT.md``, ``scores.csv`` and ``plots/`` into ``spec.out``; the report's path."""
+def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with: str | Path | None = None) -> Path:
+    """Write ``REPORT.md``, ``scores.csv`` and ``plots/`` into ``spec.out``; the report's path.
+
+    ``compare_with``: another experiment directory whose ``scores.csv`` is set beside this one's, cell by cell."""
     out = Path(spec.out)
     jobs = build_jobs(spec)
     seeds = spec.seeds
     trivial = {m: load_trivial(out, m) for m in dict.fromkeys(m for _, m, _ in cells(spec))}
     summaries = [summarise(load_cell(out, v, m, s, seeds), *trivial[m]) for v, m, s in cells(spec)]
     plots = out / "plots"
-    paper_rows = [r for s in summaries if s.cell.variant == "paper" for r in eval_rows(s.cell)]
+    main = spec.variants[0]
+    paper_rows = [r for s in summaries if s.cell.variant == main for r in eval_rows(s.cell)]
     figures = plot_violins(paper_rows, plots) if paper_rows else []
     variant_figures = plot_variants(summaries, plots) if len(spec.variants) > 1 else []
 
@@ -269,8 +274,8 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
         lines.append(f"- machine: {sessions[-1].get('cpus', '?')} cores; 1-min load average at session start "
                      f"{', '.join(f'{x:.1f}' for x in loads)} (shared machine).")
     lines += ["", "## Returns", "",
-              "Violins per mission: blue = scripted demonstrations, brown = PPO demonstrations; dark = initial "
-              "policy (pi_0), light = final policy; one circle per evaluation (paper configuration).", ""]
+              "Violins per mission: blue = scripted (and human) demonstrations, brown = PPO demonstrations; dark = initial "
+              f"policy (pi_0), light = final policy; one circle per evaluation (variant {main}).", ""]
     lines += [f"![{p.stem}](plots/{p.name})" for p in figures if p.name == "returns.png"]
     lines += ["", "## Scores", "",
               "Returns mean ± std (n). Score = (final - initial) / (demonstration - initial); vs trivial = "
@@ -300,12 +305,15 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None) -> Path:
             continue
         dist = {}
         for s in summaries:
-            if s.cell.mission == mission and s.cell.variant == "paper" and s.distance_trivial:
+            if s.cell.mission == mission and s.cell.variant == main and s.distance_trivial:
                 dist[s.cell.source] = ", ".join(f"{n} {d:.2f}" for n, d in s.distance_trivial.items())
         lines.append(f"| {mission} | " + " | ".join(mean_std_n(returns.get(n, [])) for n in TRIVIAL_POLICIES)
                      + f" | {dist.get('scripted', '-')} | {dist.get('ppo', '-')} |")
     lines += ["", "## Against the goal", ""]
     lines += goal_lines(summaries)
+    if compare_with is not None:
+        lines += ["", f"## Beside `{compare_with}`", ""]
+        lines += comparison_lines(summaries, Path(compare_with))
     if spec.scale_robots:
         lines += ["", "## Scaling: trained with 3 robots, evaluated with more", ""]
         lines += scaling_lines(spec)
@@ -366,6 +374,36 @@ def goal_lines(summaries: Sequence[CellSummary]) -> list[str]:
                    + (f" ({', '.join(f'{s.cell.mission}/{s.cell.source}' for s in ok)})" if ok else "")
                    + f"; final feature distance below every trivial policy's: {len(below)} of {len(group)}"
                    + (f" ({', '.join(f'{s.cell.mission}/{s.cell.source}' for s in below)})" if below else "") + ".")
+    return out
+
+
+def comparison_lines(summaries: Sequence[CellSummary], other: Path) -> list[str]:
+    """Each cell's score and score against the trivial policies beside the same cell's in ``other/scores.csv``
+    (every variant there), with the CIs over runs."""
+    with open(other / "scores.csv", newline="") as fh:
+        theirs = list(csv.DictReader(fh))
+    variants = list(dict.fromkeys(r["variant"] for r in theirs))
+    mine = list(dict.fromkeys(s.cell.variant for s in summaries))
+
+    def cell(value, low, high) -> str:
+        return "-" if value in (None, "") else f"{float(value):.2f} [{float(low):.2f}, {float(high):.2f}]"
+
+    out = [f"Score / score against the best trivial policy, [95 % bootstrap CI over runs], here ({', '.join(mine)}) "
+           f"and in `{other}` ({', '.join(variants)}; its own seeds, see its report).", "",
+           "| mission | source | " + " | ".join(f"{v} score | {v} vs trivial" for v in [*mine, *variants]) + " |",
+           "| --- | --- |" + " ---: | ---: |" * (len(mine) + len(variants))]
+    cells_ = list(dict.fromkeys((s.cell.mission, s.cell.source) for s in summaries))
+    for mission, source in cells_:
+        row = [mission, source]
+        for v in mine:
+            s = next((x for x in summaries if (x.cell.variant, x.cell.mission, x.cell.source) == (v, mission, source)),
+                     None)
+            row += ([s.score.text(), s.trivial_score.text()] if s and s.cell.seeds else ["-", "-"])
+        for v in variants:
+            r = next((x for x in theirs if (x["variant"], x["mission"], x["source"]) == (v, mission, source)), None)
+            row += ([cell(r["score"], r["score_low"], r["score_high"]),
+                     cell(r["trivial_score"], r["trivial_low"], r["trivial_high"])] if r else ["-", "-"])
+        out.append("| " + " | ".join(row) + " |")
     return out
 
 
