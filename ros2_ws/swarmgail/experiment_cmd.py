@@ -52,6 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report-only", action="store_true", help="only rewrite REPORT.md from the results on disk")
     parser.add_argument("--compare-with", default=None, metavar="DIR",
                         help="another experiment directory whose scores the report sets beside these, cell by cell")
+    parser.add_argument("--notes", default=None, metavar="FILE", help="a markdown file the report includes after its header")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -74,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
         if not (Path(args.out) / "experiment.json").is_file():
             print(f"swarmgail experiment: {args.out} holds no experiment (no experiment.json)", file=sys.stderr)
             return 1
-        print(f"wrote {write_report(spec, compare_with=args.compare_with)}")
+        print(f"wrote {write_report(spec, compare_with=args.compare_with, notes=args.notes)}")
         return 0
     signal.signal(signal.SIGTERM, _interrupt)  # a batch system's stop ends the session as Ctrl-C does
     try:

@@ -223,10 +223,12 @@ def _f(x: float) -> str:
     return f"{x:.2f}" if np.isfinite(x) else "-"
 
 
-def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with: str | Path | None = None) -> Path:
+def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with: str | Path | None = None,
+                 notes: str | Path | None = None) -> Path:
     """Write ``REPORT.md``, ``scores.csv`` and ``plots/`` into ``spec.out``; the report's path.
 
-    ``compare_with``: another experiment directory whose ``scores.csv`` is set beside this one's, cell by cell."""
+    ``compare_with``: another experiment directory whose ``scores.csv`` is set beside this one's, cell by cell.
+    ``notes``: a markdown file included after the header (what the numbers alone do not say)."""
     out = Path(spec.out)
     jobs = build_jobs(spec)
     seeds = spec.seeds
@@ -273,6 +275,8 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with
     if loads:
         lines.append(f"- machine: {sessions[-1].get('cpus', '?')} cores; 1-min load average at session start "
                      f"{', '.join(f'{x:.1f}' for x in loads)} (shared machine).")
+    if notes is not None:
+        lines += ["", Path(notes).read_text().rstrip()]
     lines += ["", "## Returns", "",
               "Violins per mission: blue = scripted (and human) demonstrations, brown = PPO demonstrations; dark = initial "
               f"policy (pi_0), light = final policy; one circle per evaluation (variant {main}).", ""]
@@ -388,21 +392,23 @@ def comparison_lines(summaries: Sequence[CellSummary], other: Path) -> list[str]
     def cell(value, low, high) -> str:
         return "-" if value in (None, "") else f"{float(value):.2f} [{float(low):.2f}, {float(high):.2f}]"
 
-    out = [f"Score / score against the best trivial policy, [95 % bootstrap CI over runs], here ({', '.join(mine)}) "
-           f"and in `{other}` ({', '.join(variants)}; its own seeds, see its report).", "",
-           "| mission | source | " + " | ".join(f"{v} score | {v} vs trivial" for v in [*mine, *variants]) + " |",
-           "| --- | --- |" + " ---: | ---: |" * (len(mine) + len(variants))]
+    out = [f"Score, score against the best trivial policy [95 % bootstrap CI over runs] and final feature distance, here "
+           f"({', '.join(mine)}) and in `{other}` ({', '.join(variants)}; its own seeds, see its report).", "",
+           "| mission | source | " + " | ".join(f"{v} score | {v} vs trivial | {v} distance" for v in [*mine, *variants])
+           + " |", "| --- | --- |" + " ---: | ---: | ---: |" * (len(mine) + len(variants))]
     cells_ = list(dict.fromkeys((s.cell.mission, s.cell.source) for s in summaries))
     for mission, source in cells_:
         row = [mission, source]
         for v in mine:
             s = next((x for x in summaries if (x.cell.variant, x.cell.mission, x.cell.source) == (v, mission, source)),
                      None)
-            row += ([s.score.text(), s.trivial_score.text()] if s and s.cell.seeds else ["-", "-"])
+            row += ([s.score.text(), s.trivial_score.text(), _f(s.distance_final)] if s and s.cell.seeds
+                    else ["-", "-", "-"])
         for v in variants:
             r = next((x for x in theirs if (x["variant"], x["mission"], x["source"]) == (v, mission, source)), None)
             row += ([cell(r["score"], r["score_low"], r["score_high"]),
-                     cell(r["trivial_score"], r["trivial_low"], r["trivial_high"])] if r else ["-", "-"])
+                     cell(r["trivial_score"], r["trivial_low"], r["trivial_high"]),
+                     _f(float(r["distance_final"])) if r["distance_final"] else "-"] if r else ["-", "-", "-"])
         out.append("| " + " | ".join(row) + " |")
     return out
 
