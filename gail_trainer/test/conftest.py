@@ -20,3 +20,14 @@ def shipped_bag(mission: str) -> Path:
 def demo_bag() -> Path:
     """The shipped full-speed demonstration (Random for every robot)."""
     return shipped_bag("full_speed")
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Torch on one thread for the test (as the trainer runs), restored after it."""
+    import torch as th
+
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(threads)
