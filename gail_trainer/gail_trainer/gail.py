@@ -4,8 +4,11 @@ Ho & Ermon (2016), "Generative Adversarial Imitation Learning", through
 ``imitation.algorithms.adversarial.gail.GAIL``. The generator is one PPO policy
 shared by every robot, reading only its local observation
 (:class:`~gail_trainer.networks.LocalObsExtractor`); the discriminator
-(:class:`~gail_trainer.networks.SwarmDiscriminator`) classifies (swarm features,
-focal action) pairs of demonstration vs. generated agent steps. Each round: PPO
+(:class:`~gail_trainer.networks.SwarmDiscriminator`) classifies demonstration vs.
+generated agent steps by what the configuration lets it see: (swarm features, focal
+action) in the paper; by default the swarm's transitions and the episode time, with a
+gradient penalty (:class:`PenalisedDiscriminator`). ``cfg.adversary`` picks GAIL or AIRL
+(Fu et al. 2018) around the same reward net. Each round: PPO
 collects ``cfg.rollout_episodes`` episodes of every env rewarded by
 ``-log(1 - D)``, updates, then the discriminator takes ``cfg.disc_updates``
 steps on ``cfg.demo_batch_size`` expert and as many generated samples. The expert
