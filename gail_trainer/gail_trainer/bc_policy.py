@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 from feature_aggregator.joint_obs import EXTRAS_START, LOCAL
-from swarm_sim_node.observation_sets import observation_labels
+from swarm_sim_node.observation_sets import OBSERVATIONS, observation_labels
 from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
 from torch import nn
 
@@ -27,7 +27,6 @@ def local_inputs(joint: np.ndarray) -> np.ndarray:
     """The values the policy reads from joint observations (..., 34 + K): ``obs[..., 0:10]`` and ``obs[..., 34:]``."""
     joint = np.asarray(joint, dtype=np.float32)
     return np.concatenate((joint[..., LOCAL], joint[..., EXTRAS_START:]), axis=-1)
-
 
 
 class BCRegressor:
@@ -90,8 +89,9 @@ class BCRegressor:
         return loss_sum / max(len(xt), 1)
 
     def predict(self, x: np.ndarray) -> np.ndarray:
-        """Mean normalised action (M, 2), clipped to [-1, 1] as the policy acts."""
-        return np.clip(self.runtime_layers_apply(np.asarray(x, dtype=np.float64)), -1.0, 1.0)
+        """Mean normalised action (M, 2), clipped to [-1, 1] as the policy acts (through :meth:`runtime`)."""
+        observation = next(name for name in OBSERVATIONS if len(observation_labels(name)) == self.n_in)
+        return np.clip(self.runtime(observation).normalized(x), -1.0, 1.0)
 
     def layers(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """Weights (out, in) and biases of the actor reading raw inputs (the standardisation folded in)."""
@@ -103,14 +103,6 @@ class BCRegressor:
         biases[0] = biases[0] - w0 @ mean
         weights[0] = w0
         return weights, biases
-
-    def runtime_layers_apply(self, x: np.ndarray) -> np.ndarray:
-        weights, biases = self.layers()
-        for k, (w, b) in enumerate(zip(weights, biases)):
-            x = x @ w.T + b
-            if k < len(weights) - 1:
-                x = np.tanh(x)
-        return x
 
     def runtime(self, observation: str, metadata: dict | None = None):
         """The cloned actor as the controller's numpy policy (``policy(local) -> (v, w)``)."""

@@ -26,10 +26,10 @@ from feature_aggregator.features import FEATURE_GROUPS
 from swarm_sim_node.missions import MISSIONS
 from swarm_sim_node.observation_sets import OBSERVATIONS
 
-from .networks import CRITICS
-
 ALGOS = ("gail", "ppo")
 ADVERSARIES = ("gail", "airl")
+CRITICS = ("local", "swarm")
+"""What the value function reads: local (the actor's values, the paper) or swarm (also the features and time)."""
 SIMS = ("inprocess", "ros")
 DEMO_SOURCES = ("human", "scripted", "ppo")
 

@@ -138,8 +138,7 @@ class PenalisedDiscriminator:
             self._disc_opt.zero_grad()
             for batch in self._make_disc_train_batches(gen_samples=gen_samples, expert_samples=expert_samples):
                 raw, xn = net.normalized_logits(net.inputs(batch["state"], batch["action"], batch["next_state"]))
-                logp = batch["log_policy_act_prob"]
-                logits = raw if logp is None or not isinstance(self, AIRL) else raw - logp
+                logits = self.logits_of_reward(raw, batch["log_policy_act_prob"])
                 labels = batch["labels_expert_is_one"].float()
                 loss = F.binary_cross_entropy_with_logits(logits, labels)
                 expert = labels > 0.5
@@ -158,12 +157,20 @@ class PenalisedDiscriminator:
         return train_stats
 
 
+    def logits_of_reward(self, raw: th.Tensor, log_policy_act_prob: th.Tensor | None) -> th.Tensor:
+        """The discriminator's logits from the reward net's output (GAIL: the output itself)."""
+        return raw
+
+
 class SwarmGAIL(PenalisedDiscriminator, GAIL):
     """``imitation``'s GAIL with the optional gradient penalty."""
 
 
 class SwarmAIRL(PenalisedDiscriminator, AIRL):
     """``imitation``'s AIRL (Fu et al. 2018) with the optional gradient penalty; the reward net is unshaped."""
+
+    def logits_of_reward(self, raw: th.Tensor, log_policy_act_prob: th.Tensor | None) -> th.Tensor:
+        return raw - log_policy_act_prob
 
 
 ADVERSARIES = {"gail": SwarmGAIL, "airl": SwarmAIRL}

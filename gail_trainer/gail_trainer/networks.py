@@ -69,10 +69,6 @@ class LocalObsExtractor(BaseFeaturesExtractor):
         return th.cat((observations[..., LOCAL], observations[..., EXTRAS_START:]), dim=-1)
 
 
-CRITICS = ("local", "swarm")
-"""What the value function reads: local (the actor's values, the paper) or swarm (also the features and time)."""
-
-
 class SwarmCriticExtractor(BaseFeaturesExtractor):
     """Features of the centralised critic: RunningNorm([local values and extras, 23 swarm features, episode time]).
 
@@ -118,10 +114,8 @@ class SwarmCriticPolicy(ActorCriticPolicy):
 
 
 def policy_class(critic: str = "local") -> str | type[ActorCriticPolicy]:
-    """SB3's policy argument for a critic of :data:`CRITICS`."""
-    if critic not in CRITICS:
-        raise ValueError(f"critic: must be one of {CRITICS}, got {critic!r}")
-    return "MlpPolicy" if critic == "local" else SwarmCriticPolicy
+    """SB3's policy argument for a critic of :data:`gail_trainer.config.CRITICS`."""
+    return SwarmCriticPolicy if critic == "swarm" else "MlpPolicy"
 
 
 def policy_kwargs(hidden: tuple[int, ...] = POLICY_HIDDEN, *, log_std_init: float = 0.0,
