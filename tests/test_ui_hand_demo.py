@@ -38,7 +38,7 @@ def test_the_page_sent_come_to_the_centre_for_all_robots(hand):
     command = hand.command
     assert command["behavior"] == "come" and command["robots"] == "all", command
     assert np.abs(np.array(command["target"]) - HAND_TARGET).max() <= 0.02, command
-    assert hand.sim_stop - hand.sim_start >= HAND_SECONDS
+    assert hand.sim_stop - hand.sim_start >= HAND_SECONDS - 1e-6  # 66.6 - 11.6 < 55.0 in floats
 
 
 def test_the_bag_holds_the_session_and_the_page_command(hand):
@@ -54,7 +54,7 @@ def test_the_bag_holds_the_session_and_the_page_command(hand):
     statuses = [json.loads(m.decode().data) for m in bag.on("/swarm/command_status")]
     assert {"status": "accepted", "kind": "command", "id": hand.command["id"]} in statuses, statuses
     duration = (bag.end_time() - bag.start_time()) * 1e-9
-    assert HAND_SECONDS <= duration <= HAND_SECONDS + 6.0, duration  # the stop's round trip adds about 1 s
+    assert HAND_SECONDS - 1e-6 <= duration <= HAND_SECONDS + 6.0, duration  # the stop's round trip adds about 1 s
     assert len(bag.on("/vicon/robot_0/robot_0")) >= 10 * HAND_SECONDS  # 10 Hz, none lost
 
 
