@@ -24,19 +24,21 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from sim_node import cpu_seconds
-from swarm_sim_node.workspace import ARENA_DIR
+
+from swarm_interface.workspace import ARENA_DIR
 
 ROBOTS = 10
 RATE = 10.0
 BEAMS = 360
 START_TIMEOUT = 90.0
+SETTLE = 2.0
+"""Seconds between the last controller driving and the window (discovery, first status messages)."""
 
 
 def trained_size_policy(path: Path) -> None:
     """A policy of the trained size (10-64-64-2, tanh) with random weights: the compute is the same."""
-    from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
+    from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
     from turtlebot_controller.policy_runtime import save_policy
 
     rng = np.random.default_rng(0)
@@ -49,10 +51,10 @@ def step_time(policy_path: Path, steps: int) -> float:
     """Median seconds of one control step (see the module docstring)."""
     from geometry_msgs.msg import Twist
 
-    from swarm_sim_node.arena import load_arena
-    from swarm_sim_node.protection import HardwareProtection
+    from swarm_interface.spin import BackgroundNode
+    from swarm_robot.arena import load_arena
+    from swarm_robot.protection import HardwareProtection
     from swarm_sim_node.scan import cast_scan
-    from swarm_sim_node.spin import BackgroundNode
     from turtlebot_controller.core import ControllerCore
     from turtlebot_controller.policy_runtime import load_policy
 
@@ -84,11 +86,16 @@ def step_time(policy_path: Path, steps: int) -> float:
     return float(np.median(times[steps // 10:]))
 
 
-def swarm_run(policy_path: Path, seconds: float) -> dict:
-    """Simulator + one controller per robot: input ages and CPU shares over ``seconds`` of wall time."""
+def swarm_run(policy_path: Path, seconds: float, node_params: dict | None = None, *, env: dict | None = None,
+              during=None) -> dict:
+    """Simulator + one controller per robot: input ages and CPU shares over ``seconds`` of wall time.
+
+    ``node_params`` are added to every controller's parameters (a configuration of :data:`CONFIGS`),
+    ``env`` to the processes' environment; ``during(controller_pids)`` (e.g. a profiler) runs in the window
+    instead of a sleep of ``seconds``."""
     from std_msgs.msg import String
 
-    from swarm_sim_node.spin import BackgroundNode
+    from swarm_interface.spin import BackgroundNode
     from swarmgail.node_params import write_params_file
     from swarmgail.orchestrator import NodeSpec, Supervisor
     from turtlebot_controller.status import status_topic
@@ -99,10 +106,11 @@ def swarm_run(policy_path: Path, seconds: float) -> dict:
     for i in range(ROBOTS):
         params[f"/robot_{i}/turtlebot_controller"] = {
             "robot": i, "robots": list(range(ROBOTS)), "policy": str(policy_path), "control_rate": RATE,
-            "bumper_source": "bumper", "use_sim_time": True}
+            "bumper_source": "bumper", "use_sim_time": True, "scan_yaw": 0.0, "pose_freeze_timeout": 0.0,
+            **(node_params or {})}
         specs.append(NodeSpec(f"controller_{i}", "turtlebot_controller.node", ("-r", f"__ns:=/robot_{i}")))
     supervisor = Supervisor(specs, params_file=write_params_file(params, log / "params.yaml"), log_dir=log,
-                            env=dict(os.environ))
+                            env={**os.environ, **(env or {})})
     reports: list[dict] = []
     host = BackgroundNode("controller_swarm_bench")
     for i in range(ROBOTS):
@@ -116,18 +124,25 @@ def swarm_run(policy_path: Path, seconds: float) -> dict:
             if supervisor.exited() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"the controllers did not all drive (logs in {log})")
             time.sleep(0.1)
-        time.sleep(2.0)
+        time.sleep(SETTLE)
         first = len(reports)
         w0, c0, s0 = time.monotonic(), [cpu_seconds(p.pid) for p in ctls], cpu_seconds(sim.pid)
-        time.sleep(seconds)
+        if during is None:
+            time.sleep(seconds)
+        else:
+            during([p.pid for p in ctls])
         w1, c1, s1 = time.monotonic(), [cpu_seconds(p.pid) for p in ctls], cpu_seconds(sim.pid)
         window = [r for r in reports[first:] if r["driving"] and r.get("newest_age") is not None]
+        if supervisor.exited() is not None:
+            raise RuntimeError(f"a node exited during the window (logs in {log})")
     finally:
         host.close()
         supervisor.stop()
     ages = np.array([r["newest_age"] for r in window])
+    wall = w1 - w0
     return {"age_median": float(np.median(ages)), "age_p95": float(np.percentile(ages, 95)), "samples": len(ages),
-            "cpu": (sum(c1) - sum(c0)) / (w1 - w0), "sim_cpu": (s1 - s0) / (w1 - w0)}
+            "cpu": (sum(c1) - sum(c0)) / wall, "sim_cpu": (s1 - s0) / wall,
+            "per_robot": [(b - a) / wall for a, b in zip(c0, c1)], "load_average": os.getloadavg()[0]}
 
 
 def run(*, quick: bool = False) -> list[dict]:

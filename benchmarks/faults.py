@@ -81,8 +81,8 @@ def command_bursts(*, quick: bool = False) -> list[dict]:
     import rclpy
     from std_msgs.msg import String
 
-    from swarm_sim_node.qos import COMMAND_QOS
-    from swarm_sim_node.spin import BackgroundNode
+    from swarm_interface.qos import COMMAND_QOS
+    from swarm_interface.spin import BackgroundNode
 
     env = _env()
     seconds = 2.0 if quick else 10.0
@@ -182,7 +182,7 @@ def orphans_and_shm(*, quick: bool = False) -> list[dict]:
     """Item 5: no node outlives its SIGKILLed starter; dead processes' segments are gone once an orchestrator starts."""
     import tempfile
 
-    from swarm_sim_node.processes import MIN_AGE, SHM_DIR, stale_segments
+    from swarm_interface.processes import MIN_AGE, SHM_DIR, stale_segments
 
     env = _env()
     before = {p.name for p in stale_segments(min_age=0.0)}

@@ -27,7 +27,8 @@ import time
 from pathlib import Path
 
 import shm_refusals
-from swarm_sim_node.workspace import ARENA_DIR
+
+from swarm_interface.workspace import ARENA_DIR
 
 ARENA = ARENA_DIR / "crowd.json"
 START_TIMEOUT = 90.0
@@ -151,7 +152,8 @@ def recording_under_load(*, robots: int = 100, seconds: float = 30.0, domain: in
     cpu = {pids[p]: round(c / sim_seconds, 3) for p, c in used.items()}
     counted = shm_refusals.read(refusals, {sim.pid: "orchestrator", **pids}) if library is not None else None
     log = logs / "swarm_behaviors.log"
-    stale = {int(m.group(1)) for m in STALE_WARNING.finditer(log.read_text(errors="replace"))} if log.exists() else set()
+    stale = ({int(m.group(1)) for m in STALE_WARNING.finditer(log.read_text(errors="replace"))}
+             if log.exists() else set())
     return {"robots": robots, "seconds": seconds, "clock": bag.session.clock, "sim_seconds": round(sim_seconds, 2),
             "expected": report.expected, "missing": report.missing,
             "duplicates": report.duplicates, "max_lag": report.max_lag, "mean_lag": report.mean_lag,
@@ -192,9 +194,8 @@ def run(*, quick: bool = False) -> list[dict]:
 
 
 if __name__ == "__main__":
-    import json
-
     import argparse
+    import json
 
     parser = argparse.ArgumentParser(description="Record N simulated robots; print what the bag lost.")
     parser.add_argument("--robots", type=int, default=100)

@@ -27,7 +27,7 @@ QUICK = {"envs": 2, "rounds": 4, "kill_after": 2}
 
 
 def _command(algo: str, envs: int, rounds: int) -> list[str]:
-    from swarm_sim_node.workspace import BAG_DIR
+    from swarm_interface.workspace import BAG_DIR
 
     steps = envs * 3 * 51 * rounds
     args = ["train", algo, "--mission", MISSION, "--envs", str(envs), "--timesteps", str(steps),
@@ -52,8 +52,9 @@ def resume_difference(algo: str = "gail", *, envs: int = FULL["envs"], rounds: i
         diff = compare_runs(tmp / "whole", tmp / "resumed")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"algo": algo, "mission": MISSION, "envs": envs, "robots": 3, "rounds": rounds, "killed_after_round": killed_at,
-            "snapshots": diff.snapshots, "differing_snapshots": len(diff.differing_snapshots),
+    return {"algo": algo, "mission": MISSION, "envs": envs, "robots": 3, "rounds": rounds,
+            "killed_after_round": killed_at, "snapshots": diff.snapshots,
+            "differing_snapshots": len(diff.differing_snapshots),
             "max_weight_difference": diff.max_weight_difference, "differing_rounds": len(diff.differing_rounds),
             "final_return_difference": diff.final_return_difference,
             "differing_state_entries": len(diff.state_differences)}

@@ -29,12 +29,12 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-
-from swarm_sim_node.arena import Arena, load_arena
-from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import V_MAX, W_MAX
-from swarm_sim_node.workspace import ARENA_DIR, REPO_ROOT
 from timing import FULL, QUICK, Protocol, best_rate
+
+from swarm_interface.workspace import ARENA_DIR, REPO_ROOT
+from swarm_robot.arena import Arena, load_arena
+from swarm_robot.robot_model import V_MAX, W_MAX
+from swarm_sim_node.engine import SwarmSim
 
 ENVS = (1, 64, 1024, 4096)
 ROBOTS = 3

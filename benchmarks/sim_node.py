@@ -31,7 +31,7 @@ import sys
 import time
 from dataclasses import dataclass
 
-from swarm_sim_node.workspace import ARENA_DIR
+from swarm_interface.workspace import ARENA_DIR
 
 ROBOTS = (3, 30, 100)
 PUBLISH_RATE = 10.0
@@ -72,7 +72,7 @@ class ClockWatch:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
 
-        from swarm_sim_node.spin import BackgroundNode
+        from swarm_interface.spin import BackgroundNode
 
         self.sim_time: float | None = None
         self._node = BackgroundNode("sim_node_bench")

@@ -42,7 +42,7 @@ def _demonstrations(cfg):
     from gail_trainer.swarm_task import mission_arena
     from swarm_bags.rollout import rollout_script
     from swarm_behaviors.script import load_script
-    from swarm_sim_node.workspace import MISSION_DIR
+    from swarm_interface.workspace import MISSION_DIR
 
     script = load_script(MISSION_DIR / f"{cfg.mission}.demo.json")
     rollout = rollout_script(script, arena=mission_arena(cfg.mission), n_envs=cfg.demo_rollouts,
@@ -69,8 +69,8 @@ def _rate(cfg, demos, backend=None) -> tuple[float, list[float]]:
 def _ros_rate(cfg, demos) -> tuple[float, list[float]]:
     import rclpy
 
-    from gail_trainer.lockstep_launch import lockstep_nodes
     from gail_trainer.lockstep_client import GailTrainerNode
+    from gail_trainer.lockstep_launch import lockstep_nodes
     from gail_trainer.swarm_task import default_arena_path
 
     with lockstep_nodes((cfg.envs,), robots=cfg.robots, arena_file=default_arena_path(cfg.mission),

@@ -7,9 +7,10 @@ node, the behaviours node (it publishes ``/swarm/behavior_state``) and the UI no
 all the time. Over each window the page's count of scene messages gives the update rate
 a person sees, and ``/proc/<pid>/stat`` the UI node's CPU time (user + system, in cores).
 The machine's 1-minute load average is recorded with each case: on a shared machine every
-process waits for a core, the UI node's pushes included. The goal of issue 13 is the baseline: 10 Hz at 100 robots under 0.2 cores. The scene
-core alone (:meth:`SceneState.frame` + ``json.dumps`` at 100 robots) is timed in-process
-as well, frames per second on one core.
+process waits for a core, the UI node's pushes included. The goal of issue 13 is the
+baseline: 10 Hz at 100 robots under 0.2 cores. The scene core alone
+(:meth:`SceneState.frame` + ``json.dumps`` at 100 robots) is timed in-process as well,
+frames per second on one core.
 """
 from __future__ import annotations
 
@@ -23,10 +24,10 @@ import sys
 import time
 
 import numpy as np
-
 from sim_node import cpu_seconds
-from swarm_sim_node.workspace import ARENA_DIR
 from timing import FULL, QUICK, rate
+
+from swarm_interface.workspace import ARENA_DIR
 
 ROBOTS = (3, 100)
 SCENE_RATE = 15.0
@@ -71,9 +72,9 @@ def measure(robots: int, *, windows: int, seconds: float) -> dict:
                 try:
                     page.goto(f"http://127.0.0.1:{port}/")
                     break
-                except Exception:
+                except Exception as exc:
                     if time.monotonic() > deadline or ui.poll() is not None:
-                        raise RuntimeError("the UI node did not serve its page")
+                        raise RuntimeError("the UI node did not serve its page") from exc
                     time.sleep(0.5)
             page.wait_for_function("ui.scene && ui.scene.x.every(v => v !== null)", timeout=START_TIMEOUT * 1000)
             page.evaluate("""() => ui.ws.send(JSON.stringify({type: 'command', req: 1,

@@ -20,7 +20,6 @@ import sys
 
 import torch
 import vmas
-
 from timing import Protocol, best_rate
 
 

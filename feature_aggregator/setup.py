@@ -11,7 +11,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["numpy", "swarm_sim_node"],
+    install_requires=["numpy", "swarm_interface", "swarm_robot"],
     zip_safe=True,
     maintainer="SwarmGAIL developers",
     maintainer_email="swarmgail@example.org",

@@ -6,7 +6,8 @@
   <description>Stop/Random/Come/Leave/Deploy behaviours, selection and beacon control, command schema, demonstration scripts and the behaviours node</description>
   <maintainer email="swarmgail@example.org">SwarmGAIL developers</maintainer>
   <license>MIT</license>
-  <exec_depend>swarm_sim_node</exec_depend>
+  <exec_depend>swarm_interface</exec_depend>
+  <exec_depend>swarm_robot</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -15,6 +16,7 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -6,6 +6,8 @@
   <description>Arena model and file format, TurtleBot 4 robot model, batched physics engine and the simulator node</description>
   <maintainer email="swarmgail@example.org">SwarmGAIL developers</maintainer>
   <license>MIT</license>
+  <exec_depend>swarm_interface</exec_depend>
+  <exec_depend>swarm_robot</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -13,6 +15,9 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

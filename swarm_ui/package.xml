@@ -6,6 +6,11 @@
   <description>Browser demonstration tool: live view, arena builder, selection and beacon control, recording</description>
   <maintainer email="swarmgail@example.org">SwarmGAIL developers</maintainer>
   <license>MIT</license>
+  <exec_depend>swarm_interface</exec_depend>
+  <exec_depend>swarm_robot</exec_depend>
+  <exec_depend>swarm_behaviors</exec_depend>
+  <exec_depend>feature_aggregator</exec_depend>
+  <exec_depend>swarm_bags</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -13,11 +18,9 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>swarm_sim_node</exec_depend>
-  <exec_depend>swarm_behaviors</exec_depend>
-  <exec_depend>feature_aggregator</exec_depend>
-  <exec_depend>swarm_bags</exec_depend>
   <exec_depend>python3-aiohttp</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -32,12 +32,13 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 
+    from ui_browser import record_hand_aggregation
+
     from swarm_bags.reader import read_bag
     from swarm_bags.rollout import rollout_script
     from swarm_bags.trajectories import bag_rollout
     from swarm_behaviors.commands import Command
     from swarm_behaviors.script import DemoScript, ScriptEvent
-    from ui_browser import record_hand_aggregation
 
     hand = record_hand_aggregation(out.parent, out.name, rate_factor=args.rate_factor, seed=args.seed)
     bag = read_bag(hand.path)

@@ -21,8 +21,8 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 
-from swarm_sim_node.spin import BackgroundNode
-from swarm_sim_node.workspace import ARENA_DIR
+from swarm_interface.spin import BackgroundNode
+from swarm_interface.workspace import ARENA_DIR
 from swarmgail.node_params import write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor
 from swarmgail.ros_env import apply_ros_defaults

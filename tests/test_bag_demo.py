@@ -18,13 +18,13 @@ import pytest
 
 from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import MissionReward
-from swarm_behaviors.missions import demo_script
-from swarm_bags.rollout import rollout_script
-from swarm_sim_node.robot_model import LIDAR_RANGE, OBS_LABELS, RADIUS, SECTOR_WIDTH
-from swarm_sim_node.scan import sectors_from_scan
-from swarm_bags import topics as T
 from swarm_bags.reader import read_bag
+from swarm_bags.rollout import rollout_script
 from swarm_bags.trajectories import bag_rollout, bag_script, episode_start_ns, recorded_rollout
+from swarm_behaviors.missions import demo_script
+from swarm_interface import topics as T
+from swarm_robot.robot_model import LIDAR_RANGE, OBS_LABELS, RADIUS, SECTOR_WIDTH
+from swarm_robot.sensors import sectors_from_scan
 
 pytestmark = pytest.mark.ros
 LIDAR = slice(OBS_LABELS.index("lidar_front_left"), OBS_LABELS.index("lidar_front_right") + 1)
@@ -53,7 +53,7 @@ def test_demo_bag_is_complete_and_self_describing(foraging_bag):
     assert bag.messages[0].topic == T.SESSION
     assert s.extra["script"] == demo_script("foraging").to_dict()
     assert all(bag.counts()[t] > 0 for t in T.required_topics(3))
-    assert bag.counts()[T.robot_topic(0, "scan")] > 0
+    assert bag.counts()[T.robot_topic("scan", 0)] > 0
 
 
 def test_re_execution_equals_the_script_in_process(foraging_bag):
@@ -91,7 +91,7 @@ def test_recorded_topics_match_what_the_nodes_published(foraging_bag):
     exact = total = 0
     for i in range(3):
         scans = {}
-        for m in bag.on(T.robot_topic(i, "scan")):
+        for m in bag.on(T.robot_topic("scan", i)):
             scan = m.decode()
             scans[scan.header.stamp.sec * 10**9 + scan.header.stamp.nanosec] = scan
         for k in range(steps + 1):

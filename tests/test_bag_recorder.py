@@ -201,8 +201,8 @@ def test_recorder_without_a_session_exits_3_nobody_answered_and_writes_nothing(t
            if k not in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTDDS_DEFAULT_PROFILES_FILE")}
     result = subprocess.run([sys.executable, "-m", "swarmgail.cli", "record", "--out", str(bag_dir),
                              "--session-timeout", "1"], capture_output=True, text=True, timeout=60, env=env)
-    used = re.search(r"in ROS_DOMAIN_ID=(\d+) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST FASTDDS_DEFAULT_PROFILES_FILE=(\S+);",
-                     result.stdout)
+    used = re.search(r"in ROS_DOMAIN_ID=(\d+) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST "
+                     r"FASTDDS_DEFAULT_PROFILES_FILE=(\S+);", result.stdout)
     assert used and used[1] == os.environ["ROS_DOMAIN_ID"], result.stdout
     assert Path(used[2]).read_text() == LOCALHOST_PROFILE
     assert result.returncode == 3

@@ -15,16 +15,16 @@ import itertools
 import numpy as np
 import pytest
 
-from swarm_sim_node.missions import MISSIONS
-from swarm_behaviors.missions import demo_script
-from swarm_bags.rollout import rollout_script
-from swarm_sim_node.workspace import BAG_DIR
-from swarm_bags import topics as T
 from swarm_bags.info import bag_info
 from swarm_bags.reader import read_bag
+from swarm_bags.rollout import rollout_script
 from swarm_bags.trajectories import bag_rollout, bag_rollouts, bag_script, episode_start_ns, recorded_rollout
+from swarm_behaviors.missions import demo_script
+from swarm_interface import topics as T
+from swarm_interface.ros_messages import quaternion_to_yaw
+from swarm_interface.workspace import BAG_DIR
+from swarm_robot.missions import MISSIONS
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.ros_messages import quaternion_to_yaw
 
 
 @pytest.fixture(scope="module", params=MISSIONS)
@@ -40,7 +40,7 @@ def test_shipped_bag_is_complete_small_and_of_its_mission(shipped):
     s = bag.session
     assert (s.mission, s.source, s.duration, s.control_period) == (mission, "demo", 51.0, 1.0)
     assert bag.metadata["custom_data"]["swarmgail.session"] == s.to_json()
-    assert T.robot_topic(0, "scan") not in bag.topics()
+    assert T.robot_topic("scan", 0) not in bag.topics()
     assert bag.scan.size < 2_000_000
     info = bag_info(bag.path, mission=mission)
     assert info.problems == [] and info.mission == mission
@@ -131,13 +131,13 @@ def recorded_physics(bag):
     poses = np.full((steps + 1, s.n_robots, 3), np.nan)
     cmds = []
     for i in range(s.n_robots):
-        for m in bag.on(T.robot_topic(i, "pose")):
+        for m in bag.on(T.robot_topic("pose", i)):
             p = m.decode()
             k, off = divmod(p.header.stamp.sec * 10**9 + p.header.stamp.nanosec - t0, dt)
             if off == 0 and 0 <= k <= steps:
                 q = p.pose.orientation
                 poses[k, i] = p.pose.position.x, p.pose.position.y, quaternion_to_yaw(q.x, q.y, q.z, q.w)
-        msgs = bag.on(T.robot_topic(i, "cmd_vel"))
+        msgs = bag.on(T.robot_topic("cmd_vel", i))
         cmds.append((np.array([m.log_time for m in msgs]), np.array([(c.linear.x, c.angular.z)
                                                                     for c in (m.decode() for m in msgs)])))
     assert not np.isnan(poses).any()
@@ -151,9 +151,8 @@ def test_the_recorded_run_is_the_engine_driven_by_the_commands_the_simulator_rec
     the last cmd_vel the recorder logged by the clock of step s - lag (lag 0, 1 or 2 steps),
     reproduces the recorded poses of step s + 1 within 1 micrometre (the engine's float32
     heading trigonometry: the wrapped yaw of a quaternion and the engine's unwrapped heading
-    round differently) in at least 90 % of the steps (measured: all 510 in five missions,
-    with lag 0 in 506-510; 487 in foraging, whose crowded way points make contacts, where
-    such rounding can flip the collision resolution). (2) Positions agree bit for bit up to
+    round differently) in at least 90 % of the steps (the counts measured on the shipped bags
+    are in benchmarks/README.md). (2) Positions agree bit for bit up to
     the first control step whose mean command differs, and differ from the next one on:
     the run departs from its re-execution only where the commands did (the behaviours node
     acted on a pose or bumper one physics step old, or the simulator stepped before a
@@ -191,15 +190,8 @@ def test_the_recorded_run_is_the_engine_driven_by_the_commands_the_simulator_rec
 
 
 def test_the_recorded_return_is_near_its_re_execution(shipped):
-    """Within 3 % of the largest step reward per step (measured: aggregation 242.9 vs 238.4, dispersion
-    -25.9 vs -25.6, foraging 180 vs 190 (one item), full speed 13.16 vs 13.22, controlled speed -0.72 vs -0.63).
-
-    A model of the timing faults of (1) above, each physics step's pose, bumper and command
-    one step late with probability 5 %, spreads re-executions from the same spawn by
-    ±2.0 in aggregation (235.4-246.6) and ±0.2 in full speed, but by less than the
-    recorded difference in dispersion and foraging: there a command applied a step
-    off its scripted time matters too. Training uses the re-execution (bags/README.md).
-    """
+    """Within 3 % of the largest step reward per step (the measured returns, and a model of where
+    they part, are in benchmarks/README.md). Training uses the re-execution (bags/README.md)."""
     mission, bag = shipped
     rec, again = recorded_rollout(bag), bag_rollout(bag, n_rollouts=1)
     scale = np.abs(np.concatenate([rec.rewards, again.rewards])).max()

@@ -1,18 +1,19 @@
 """Recording a crowd while the recorder is starved: nothing missing, every message logged at its own time.
 
-Issue 10, item 7: 100 robots recorded on a loaded machine lost 45 of 57,400 stamped
-messages and were logged up to 1 s late. The faults are injected deterministically:
+The faults are injected deterministically:
 
-* over real DDS, the recorder process is frozen (SIGSTOP) for 2.5 s in the middle of a
-  recording of the simulator node; the simulator's publishers must keep enough history
-  for the reliable protocol to hand over everything published meanwhile (they used to
-  keep 1 s: 405 of 3,040 messages were lost), so the bag must hold every stamped
-  odometry and pose message of the window;
+* over real DDS, the recorder process is frozen (SIGSTOP) for :data:`FREEZE` s in the middle
+  of a recording of the simulator node; the simulator's publishers must keep enough history
+  for the reliable protocol to hand over everything published meanwhile, so the bag must
+  hold every stamped odometry and pose message of the window;
 * in-process, a recorder node is handed messages late and out of order (as a process
   that fell behind takes them): their log times must still be the simulated time at
-  their reception, which here equals their header stamps.
+  their reception, which here equals their header stamps (the stamping alone is tested
+  without DDS in ``swarm_bags/test/test_timebase.py``).
 
-Judged by the bag's stamps and counts, never by wall time.
+Judged by the bag's stamps and counts, never by wall time. The losses and lags these
+faults once caused are in ``benchmarks/README.md`` (the measurements behind the interface's
+and the recorder's design).
 """
 from __future__ import annotations
 
@@ -31,15 +32,15 @@ from ros_system import SIM, arena_path, running_nodes
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
-from swarm_bags import topics as T
 from swarm_bags.reader import read_bag
-from swarm_bags.recorder_node import READERS_PER_PARTICIPANT, SESSION_CLOCK_WAIT, BagRecorder
+from swarm_bags.recorder_node import READERS_PER_PARTICIPANT, BagRecorder
 from swarm_bags.session import Session
 from swarm_bags.stamps import header_stamp_ns, stamp_report
+from swarm_interface import topics as T
 
 ROBOTS = 20
 FREEZE = 2.5
-"""Seconds (wall) the recorder is frozen: longer than the simulator's history used to last (1 s)."""
+"""Seconds (wall) the recorder is frozen: more than a second of the simulator's publishing."""
 
 
 @pytest.mark.ros
@@ -108,7 +109,7 @@ def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time
     the recorder takes them late: all odometry first, then the clock, then the bumpers."""
     with session_recorder(tmp_path / "bag", source="test", clock="sim") as rec:
         wall0, step = 1_700_000_000 * 10**9, 100_000_000
-        odom, bumper = T.robot_topic(0, "odom"), T.robot_topic(0, "bumper")
+        odom, bumper = T.robot_topic("odom", 0), T.robot_topic("bumper", 0)
         rec._stamped.add(odom)
         for topic, msgtype in ((T.CLOCK, T.SWARM_TOPICS[T.CLOCK]), (odom, T.ROBOT_TYPES["odom"]),
                                (bumper, T.ROBOT_TYPES["bumper"])):
@@ -132,19 +133,8 @@ def test_messages_taken_late_and_out_of_order_are_logged_at_their_reception_time
     assert json.loads(bag.messages[0].decode().data)["mission"] == "standing_still"
 
 
-def test_auto_clock_waits_for_the_clock_of_a_simulations_session(tmp_path):
-    """An orchestrator's session says sim time: "auto" does not fall back to wall time when no /clock has
-    come within CLOCK_WAIT (at 100 robots discovery took longer), and takes sim time once one arrives."""
-    with session_recorder(tmp_path / "bag", source="sim", clock="auto") as rec:
-        rec._clock_deadline = time.monotonic() - 1.0  # CLOCK_WAIT is over, no /clock publisher known
-        assert rec._decide_clock() is None and rec.error is None
-        rec._clock_deadline = time.monotonic() - SESSION_CLOCK_WAIT
-        assert rec._decide_clock() is None and "no /clock arrived within" in rec.error
-
-
 def test_a_recorder_of_100_robots_spreads_its_topics_over_participants_of_100(tmp_path):
-    """At 100 robots one participant of 500 readers spent 0.38 cores finding the reader of each message
-    (perf), and its port overflowed on a busy machine: messages logged seconds late."""
+    """The recorded topics' readers are spread over DDS participants of READERS_PER_PARTICIPANT each."""
     with session_recorder(tmp_path / "small", source="sim", clock="sim") as rec:
         assert rec.tap.participants == 1
     with session_recorder(tmp_path / "crowd", source="sim", clock="sim", robots=100) as rec:

@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
+from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
-from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
 from turtlebot_controller.policy_runtime import save_policy
 
 pytestmark = pytest.mark.ros

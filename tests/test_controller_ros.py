@@ -8,12 +8,12 @@ import pytest
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data
+from ros_system import SIM, Probe, running_nodes, wait_until
 from std_msgs.msg import String
 
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS, V_MAX
-from swarm_sim_node.ros_messages import stamp_to_ns
+from swarm_interface.ros_messages import stamp_to_ns
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS, V_MAX
 from swarmgail.orchestrator import NodeSpec
-from ros_system import SIM, Probe, running_nodes, wait_until
 from turtlebot_controller.hazards import hazard_vector_type
 from turtlebot_controller.policy_runtime import save_policy
 
@@ -43,7 +43,8 @@ def lab_robot(policy, robots: str = "[0, 1]") -> NodeSpec:
     for a, b in remaps.items():
         args += ["-r", f"{a}:={b}"]
     params = {"robot": 0, "robots": robots, "policy": str(policy), "namespace": "/tb4_{i}",
-              "pose_topic": "/vrpn_mocap/tb4_{i}/pose", "cmd_vel_stamped": "true", "sensor_qos": "sensor_data",
+              "pose_topic": "/vrpn_mocap/tb4_{i}/pose", "cmd_vel_type": "twist_stamped", "sensor_qos": "sensor_data",
+              "scan_yaw": "0.0", "pose_freeze_timeout": "0.0",  # the simulator's laser frame and exact poses
               "use_sim_time": "true", "input_timeout": str(TIMEOUT), "protection": "true"}
     for k, v in params.items():
         args += ["-p", f"{k}:={v}"]
@@ -132,3 +133,81 @@ def test_controller_refuses_a_missing_policy(tmp_path):
                            f"policy:={tmp_path / 'nothing'}"], capture_output=True, timeout=30)
     assert proc.returncode == 2
     assert b"no such file" in proc.stderr
+
+
+def test_a_base_of_the_other_cmd_vel_type_a_foreign_pose_type_and_no_hazard_publisher_are_named(tmp_path):
+    """A TurtleBot 4 on Jazzy hears TwistStamped; a controller fixed to Twist must not claim to drive it. A pose
+    topic carrying another message type, and a Create 3 whose hazards are not relayed, are named in the status."""
+    forward_policy(tmp_path / "policy")
+    probe = Probe("graph_probe")
+    probe.record("/tb4_0/turtlebot_controller/status", String, convert=lambda m: json.loads(m.data))
+    probe.node.create_publisher(String, "/vrpn_mocap/tb4_1/pose", 10)  # an older receiver's own message type
+    spec = lab_robot(tmp_path / "policy")
+    spec = NodeSpec(spec.name, spec.module, tuple(
+        a.replace("/relay/odom", "/robot_0/odom").replace("cmd_vel_type:=twist_stamped", "cmd_vel_type:=twist")
+        .replace("/vrpn_mocap/tb4_1/pose:=/vicon/robot_1/robot_1", "/vrpn_mocap/tb4_1/pose:=/vrpn_mocap/tb4_1/pose")
+        for a in spec.args) + ("-p", "graph_check_period:=0.5"))
+    hazards = hazard_vector_type() is not None
+    try:
+        with running_nodes([SIM, spec], {"swarm_sim": {"robots": 2, "cmd_vel_stamped": True, "seed": 3}},
+                           tmp_path / "logs"):
+            def status():
+                return probe.received("/tb4_0/turtlebot_controller/status")
+
+            def warned(text: str) -> bool:
+                return any(text in w for s in status() for w in s.get("warnings", ()))
+            wait_until(lambda: any("does not hear it" in m for s in status() for m in s["missing"]), 60,
+                       "the controller to name the cmd_vel type mismatch")
+            wait_until(lambda: warned("/vrpn_mocap/tb4_1/pose carries std_msgs/msg/String"), 60,
+                       "the foreign pose type to be named")
+            if hazards:
+                wait_until(lambda: warned("create3_republisher"), 60, "the missing hazard publisher to be named")
+            assert not any(s["driving"] for s in status()), [s for s in status() if s["driving"]][:1]
+    finally:
+        probe.close()
+    log = (tmp_path / "logs" / "tb4_0.log").read_text()
+    assert "does not hear it" in log and "std_msgs/msg/String" in log
+
+
+def test_the_pose_relay_feeds_controllers_one_pose_array_and_drops_an_occluded_subject(tmp_path):
+    """Robot 1's receiver reports it occluded (an all-zero pose): the relay publishes it as NaN, and a controller
+    reading the relay's array (its lidar from both robots' poses) stops and says which pose is missing."""
+    from geometry_msgs.msg import PoseArray, PoseStamped
+
+    forward_policy(tmp_path / "policy")
+    probe = Probe("relay_probe")
+    probe.record("/lab/poses", PoseArray, convert=lambda m: [(p.position.x, p.position.y) for p in m.poses])
+    probe.record("/tb4_0/turtlebot_controller/status", String, convert=lambda m: json.loads(m.data))
+    receiver = probe.node.create_publisher(PoseStamped, "/lab/tb4_1/pose", 10)
+    visible = [True]
+
+    def publish_robot_1() -> None:  # a motion-capture receiver at 10 Hz
+        pose = PoseStamped()
+        pose.header.frame_id = "world"
+        pose.header.stamp = probe.node.get_clock().now().to_msg()
+        if visible[0]:
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = 1.2, -0.4, 0.2
+            pose.pose.orientation.w = 1.0
+        receiver.publish(pose)
+    probe.node.create_timer(0.1, publish_robot_1)
+    relay = NodeSpec("pose_relay", "turtlebot_controller.pose_relay", (
+        "-r", "/lab/tb4_0/pose:=/vicon/robot_0/robot_0", "-p", "robots:=[0, 1]", "-p", "pose_topic:=/lab/tb4_{i}/pose",
+        "-p", "output_topic:=/lab/poses", "-p", "freeze_timeout:=0.0"))  # the simulator's poses are exact
+    spec = lab_robot(tmp_path / "policy")
+    spec = NodeSpec(spec.name, spec.module, tuple(a.replace("/relay/odom", "/robot_0/odom") for a in spec.args) + (
+        "-p", "pose_array_topic:=/lab/poses"))
+    try:
+        with running_nodes([SIM, relay, spec], {"swarm_sim": {"robots": 2, "cmd_vel_stamped": True, "seed": 3}},
+                           tmp_path / "logs"):
+            def status():
+                return probe.received("/tb4_0/turtlebot_controller/status")
+            wait_until(lambda: any(s["driving"] for s in status()), 60, "the controller to drive on the relayed poses")
+            assert any(a[1] == (1.2, -0.4) and np.isfinite(a[0]).all() for a in probe.received("/lab/poses"))
+            visible[0] = False
+            wait_until(lambda: any(not s["driving"] and "pose of robot 1" in s["missing"] for s in status()), 60,
+                       "the controller to stop without robot 1's pose")
+            wait_until(lambda: np.isnan(probe.received("/lab/poses")[-1][1]).all(), 30,
+                       "the relay to publish robot 1 as unknown")
+    finally:
+        probe.close()
+    assert (tmp_path / "logs" / "pose_relay.log").read_text().count("robot 1: all-zero pose") == 1

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from ros_system import SIM, Probe, arena_path, running_nodes, wait_until
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -25,10 +26,9 @@ from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from gail_trainer.rollouts import run_policy, runtime_actor
 from gail_trainer.swarm_task import mission_arena
+from swarm_interface.ros_messages import stamp_to_ns
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS, clamp_action
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS, clamp_action
-from swarm_sim_node.ros_messages import stamp_to_ns
-from ros_system import SIM, Probe, arena_path, running_nodes, wait_until
 from turtlebot_controller.policy_runtime import load_policy, save_policy
 from turtlebot_controller.status import status_topic
 
@@ -98,7 +98,6 @@ def test_controller_stack_reaches_the_in_process_return(tmp_path):
 
     probe = Probe("stack_probe")
     odom = {i: {} for i in range(ROBOTS)}
-    statuses = []
     for i in range(ROBOTS):
         probe.record(f"/robot_{i}/odom", Odometry, convert=lambda m, i=i: odom[i].__setitem__(
             stamp_to_ns(m.header.stamp.sec, m.header.stamp.nanosec),

@@ -15,10 +15,9 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from ros_system import wait_until
 
 from swarmgail.orchestrator import NodeSpec, Supervisor
-
-from ros_system import wait_until
 
 TESTS = Path(__file__).parent
 STUBBORN = NodeSpec("stubborn", "stubborn_process")

@@ -1,17 +1,21 @@
-"""The packages' imports point one way: sim <- behaviours, features <- bags <- controller, trainer, the
-orchestrator on top; and no module imports itself through a circle.
+"""The packages' imports point one way: the interface and the robot at the bottom <- simulator,
+behaviours, features <- bags <- trainer, UI <- the orchestrator on top; the controller, which runs on a
+robot, imports the interface and the robot only. No module imports itself through a circle.
 
 Every ``import`` statement counts, inside functions too: a lazy import is still a dependency.
 """
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PACKAGES = {
+    "swarm_interface": ROOT / "swarm_interface" / "swarm_interface",
+    "swarm_robot": ROOT / "swarm_robot" / "swarm_robot",
     "swarm_sim_node": ROOT / "swarm_sim_node" / "swarm_sim_node",
     "swarm_behaviors": ROOT / "swarm_behaviors" / "swarm_behaviors",
     "feature_aggregator": ROOT / "feature_aggregator" / "feature_aggregator",
@@ -21,17 +25,20 @@ PACKAGES = {
     "swarm_ui": ROOT / "swarm_ui" / "swarm_ui",
     "swarmgail": ROOT / "ros2_ws" / "swarmgail",
 }
-PACKAGES = {name: root for name, root in PACKAGES.items() if root.is_dir()}
+BOTTOM = {"swarm_interface", "swarm_robot"}
 ALLOWED = {
-    "swarm_sim_node": set(),
-    "swarm_behaviors": {"swarm_sim_node"},
-    "feature_aggregator": {"swarm_sim_node"},
-    "swarm_bags": {"swarm_sim_node", "swarm_behaviors", "feature_aggregator"},
-    "turtlebot_controller": {"swarm_sim_node", "feature_aggregator", "swarm_bags"},
-    "swarm_ui": {"swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags"},
-    "gail_trainer": {"swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags", "turtlebot_controller"},
-    "swarmgail": {"swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags", "turtlebot_controller",
-                  "gail_trainer", "swarm_ui"},
+    "swarm_interface": set(),
+    "swarm_robot": set(),
+    "swarm_sim_node": BOTTOM,
+    "swarm_behaviors": BOTTOM,
+    "feature_aggregator": BOTTOM,
+    "swarm_bags": BOTTOM | {"swarm_sim_node", "swarm_behaviors", "feature_aggregator"},
+    "turtlebot_controller": BOTTOM,
+    "swarm_ui": BOTTOM | {"swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags"},
+    "gail_trainer": BOTTOM | {"swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags",
+                              "turtlebot_controller"},
+    "swarmgail": BOTTOM | {"swarm_sim_node", "swarm_behaviors", "feature_aggregator", "swarm_bags",
+                           "turtlebot_controller", "gail_trainer", "swarm_ui"},
 }
 """Which project packages each package may import (README's dependency order)."""
 
@@ -62,7 +69,8 @@ def imported_modules(name: str, path: Path) -> set[str]:
 
 
 def project_graph() -> dict[str, set[str]]:
-    """{module: project modules it imports}; a ``from pkg import name`` edge goes to ``pkg.name`` if that is a module."""
+    """{module: project modules it imports}; a ``from pkg import name`` edge goes to ``pkg.name`` if that is a
+    module."""
     files = {module_name(p, f): f for p, root in PACKAGES.items() for f in root.rglob("*.py")}
     graph = {}
     for name, path in files.items():
@@ -137,3 +145,28 @@ def test_no_import_circle_between_packages():
 @pytest.mark.parametrize("graph,cycle", [({"a": {"b"}, "b": {"a"}}, ["a", "b", "a"]), ({"a": {"b"}, "b": set()}, None)])
 def test_the_circle_finder_finds_circles(graph, cycle):
     assert find_cycle(graph) == cycle
+
+
+def declared_project_packages(package: str) -> tuple[set[str], set[str]]:
+    """(package.xml exec_depend, setup.py install_requires) entries of ``package`` that are project packages."""
+    folder = ROOT / ("ros2_ws" if package == "swarmgail" else package)
+    xml = folder / "package.xml"
+    ament = set(re.findall(r"<exec_depend>(\w+)</exec_depend>", xml.read_text())) if xml.exists() else None
+    setup = ast.parse((folder / "setup.py").read_text())
+    requires = next(k.value for node in ast.walk(setup) if isinstance(node, ast.Call)
+                    for k in node.keywords if k.arg == "install_requires")
+    pip = {e.value for e in requires.elts}
+    return (ament & set(PACKAGES) if ament is not None else None), pip & set(PACKAGES)
+
+
+@pytest.mark.parametrize("package", [p for p in PACKAGES if p != "swarmgail"])
+def test_every_package_declares_the_project_packages_it_imports(package):
+    imports = package_graph(project_graph()).get(package, set())
+    ament, pip = declared_project_packages(package)
+    assert ament == imports, f"{package}/package.xml declares {sorted(ament)}, imports {sorted(imports)}"
+    assert pip == imports, f"{package}/setup.py requires {sorted(pip)}, imports {sorted(imports)}"
+
+
+def test_the_robot_installs_without_the_simulator():
+    ament, pip = declared_project_packages("turtlebot_controller")
+    assert ament == pip == {"swarm_interface", "swarm_robot"}

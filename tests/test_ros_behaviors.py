@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped, Twist
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
 from std_msgs.msg import Bool, String
 from std_srvs.srv import Trigger
 
-from swarm_sim_node.qos import COMMAND_QOS
-from ros_system import BEHAVIORS, SIM, Probe, arena_path, running_nodes, wait_until
+from swarm_interface.qos import COMMAND_QOS
 
 pytestmark = pytest.mark.ros
 ROBOTS = 3
@@ -206,7 +206,7 @@ def test_a_pose_array_of_the_wrong_size_or_with_a_non_finite_pose_is_ignored_wit
 def test_a_client_whose_reader_the_node_learns_of_late_still_gets_its_answer(swarm):
     """The answer stays in the node's last answers (transient local): a reader that joins after it was
     sent, as the teleop's can in effect do under load, reads it; the recorder's volatile reader would not."""
-    from swarm_sim_node.qos import STATUS_QOS
+    from swarm_interface.qos import STATUS_QOS
 
     probe = swarm
     done = swarmgail("teleop", "stop", "--robots", "all", "--id", "answered-before-you-came")

@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
 from rclpy.duration import Duration
+from ros_system import AGGREGATOR, SIM, Probe, arena_path, running_nodes, wait_until
 from std_msgs.msg import Float32, Float32MultiArray
 from std_srvs.srv import Trigger
 
 from feature_aggregator.features import FEATURE_LABELS, SwarmFeatures
 from feature_aggregator.rewards import MissionReward
-from ros_system import AGGREGATOR, SIM, Probe, arena_path, running_nodes, wait_until
-from swarm_sim_node.arena import load_arena
+from swarm_robot.arena import load_arena
 from swarm_sim_node.engine import SwarmSim
 
 pytestmark = pytest.mark.ros

@@ -2,10 +2,9 @@
 import json
 
 import pytest
+from ros_system import AGGREGATOR, SIM, Probe, running_nodes, wait_until
 from std_msgs.msg import Float32, UInt8
 from std_srvs.srv import Trigger
-
-from ros_system import AGGREGATOR, SIM, Probe, running_nodes, wait_until
 
 pytestmark = pytest.mark.ros
 ROBOTS = 3
@@ -42,10 +41,11 @@ def test_by_default_the_colours_come_from_the_colour_topic_not_the_arena(tmp_pat
             for _ in range(2):
                 before = len(probe.received("/swarm/reward"))
                 assert probe.call("/feature_aggregator/reset", Trigger, timeout=120).success
-                wait_until(lambda: 10.0 * ROBOTS in probe.received("/swarm/reward")[before:], 120,
+                wait_until(lambda before=before: 10.0 * ROBOTS in probe.received("/swarm/reward")[before:], 120,
                            "the pick-ups of the new episode")
                 picked = before + probe.received("/swarm/reward")[before:].index(10.0 * ROBOTS)
-                wait_until(lambda: len(probe.received("/swarm/reward")) >= picked + 4, 120, "3 more rewards")
+                wait_until(lambda picked=picked: len(probe.received("/swarm/reward")) >= picked + 4, 120,
+                           "3 more rewards")
             rewards = probe.received("/swarm/reward")[before:]
         finally:
             probe.close()

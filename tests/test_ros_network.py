@@ -15,9 +15,9 @@ import textwrap
 import time
 
 import pytest
-
-from swarm_sim_node.spin import BackgroundNode
 from ros_system import BEHAVIORS, running_nodes
+
+from swarm_interface.spin import BackgroundNode
 
 pytestmark = pytest.mark.ros
 

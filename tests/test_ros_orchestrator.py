@@ -39,7 +39,8 @@ def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
     assert done.returncode == 0, done.stdout + done.stderr
     started = dict(STARTED.findall(done.stdout))
     assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator", "swarm_ui"}
-    assert re.search(r"^swarmgail sim: mission .*; open http://127\.0\.0\.1:\d+/$", done.stdout.splitlines()[0]), done.stdout
+    assert re.search(r"^swarmgail sim: mission .*; open http://127\.0\.0\.1:\d+/$",
+                     done.stdout.splitlines()[0]), done.stdout
     assert STATUS.search(done.stdout), done.stdout
     assert done.stdout.rstrip().endswith("stopped cleanly")
     assert all(gone(int(pid)) for pid in started.values())
@@ -47,8 +48,8 @@ def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
 
 @pytest.mark.ros
 def test_a_node_that_dies_makes_sim_exit_non_zero_naming_it(tmp_path):
-    proc = subprocess.Popen(sim_command("--log-dir", str(tmp_path), "--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen(sim_command("--log-dir", str(tmp_path), "--no-ui"), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout], daemon=True).start()
     started: dict[str, int] = {}
@@ -104,9 +105,8 @@ def test_a_second_sim_in_the_same_domain_gives_way_and_the_first_keeps_running()
 def test_demo_refuses_a_running_sim_which_says_paused_and_keeps_its_logs(tmp_path):
     """`swarmgail demo` in a busy domain exits 1 without touching the sim; the sim's status says PAUSED
     while paused, and its node-log folder outlives a clean stop."""
-    from std_srvs.srv import Trigger
-
     from ros_system import Probe
+    from std_srvs.srv import Trigger
 
     sim = subprocess.Popen(sim_command("--no-ui"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()

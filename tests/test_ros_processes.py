@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from swarm_sim_node.processes import MIN_AGE, SEGMENT_LOCK, SHM_DIR, reclaim_stale_segments
+from swarm_interface.processes import MIN_AGE, SEGMENT_LOCK, SHM_DIR, reclaim_stale_segments
 
 pytestmark = pytest.mark.ros
 

@@ -12,15 +12,15 @@ import pytest
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_system import SIM, Probe, arena_path, running_nodes, wait_until
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 
-from ros_system import SIM, Probe, arena_path, running_nodes, wait_until
-from swarm_sim_node.arena import load_arena
+from swarm_interface.ros_messages import quaternion_to_yaw, stamp_to_ns
+from swarm_robot.arena import load_arena
+from swarm_robot.robot_model import V_MAX, W_MAX
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import V_MAX, W_MAX
-from swarm_sim_node.ros_messages import quaternion_to_yaw, stamp_to_ns
 from swarm_sim_node.scan import cast_scan
 
 pytestmark = pytest.mark.ros
@@ -230,7 +230,8 @@ def test_the_rate_factor_can_be_changed_while_running_and_bad_values_are_refused
 def test_a_cmd_vel_publisher_with_incompatible_qos_is_named_in_the_log(sim):
     """The commands are taken outside the executor, but a best-effort driver still gets rclpy's warning."""
     probe, supervisor = sim
-    probe.node.create_publisher(Twist, "/robot_0/cmd_vel", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    probe.node.create_publisher(Twist, "/robot_0/cmd_vel",
+                                QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     log = supervisor.log_dir / "swarm_sim.log"
     wait_until(lambda: "'/robot_0/cmd_vel', offering incompatible QoS" in log.read_text(), 60,
                "the simulator's incompatible-QoS warning")

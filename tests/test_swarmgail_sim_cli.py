@@ -100,7 +100,7 @@ def test_malformed_parameter_files_name_the_file(tmp_path):
 
 
 def test_the_shipped_parameter_files_are_valid():
-    from swarm_sim_node.workspace import CONFIG_DIR
+    from swarm_interface.workspace import CONFIG_DIR
     for node in ("swarm_sim", "swarm_behaviors", "feature_aggregator"):
         assert node in read_params_file(CONFIG_DIR / f"{node}.yaml")
 
@@ -112,7 +112,8 @@ def test_ros_defaults_keep_the_users_settings():
     assert localhost_profile_path().read_text() == LOCALHOST_PROFILE
     mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
     assert apply_ros_defaults(dict(mine)) == mine
-    mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTDDS_DEFAULT_PROFILES_FILE": "/p.xml"}
+    mine = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "FASTDDS_DEFAULT_PROFILES_FILE": "/p.xml"}
     assert apply_ros_defaults(dict(mine)) == mine
 
 
@@ -128,7 +129,7 @@ def test_user_recordings_under_bags_are_ignored_by_git_and_the_shipped_ones_are_
     import shutil
     import subprocess
 
-    from swarm_sim_node.workspace import REPO_ROOT
+    from swarm_interface.workspace import REPO_ROOT
 
     if shutil.which("git") is None or not (REPO_ROOT / ".git").exists():
         pytest.skip("not a git checkout")

@@ -3,41 +3,65 @@
 One system (3 robots, foraging arena, rate factor 3) serves every test of the module, in
 order; each test judges what happened from the ROS topics (poses, ``/swarm/behavior_state``,
 the messages the page sent) or from the project's bag reader, never from page internals alone.
-Each stage saves a screenshot under ``build/ui/``.
+Each stage saves a screenshot under ``build/ui/``. The first test serves the page from a
+bare :class:`~swarm_ui.server.UiServer` whose hello says other things than the project's
+constants, to show the page draws what the server says.
 """
 from __future__ import annotations
 
 import json
+import math
+import time
 
 import numpy as np
 import pytest
-
 from ros_system import wait_until
-from swarm_sim_node.arena import parse_arena
+from ui_browser import (
+    SimProcess,
+    SwarmProbe,
+    click,
+    drag,
+    launch_browser,
+    open_page,
+    page_positions,
+    screenshot,
+    wait_answer,
+)
+
 from swarm_bags.reader import read_bag
-from ui_browser import (SwarmProbe, SimProcess, click, drag, launch_browser, open_page, page_positions,
-                        screenshot, wait_answer)
+from swarm_behaviors.commands import BEHAVIORS
+from swarm_robot.arena import Arena, parse_arena
+from swarm_robot.robot_model import RADIUS
+from swarm_ui.page import hello
+from swarm_ui.scene import SceneState
+from swarm_ui.server import UiServer
 
 pytestmark = pytest.mark.ros
 ROBOTS = 3
 
 
 @pytest.fixture(scope="module")
-def system(tmp_path_factory):
+def browser():
     from playwright.sync_api import sync_playwright
 
+    with sync_playwright() as pw:
+        browser = launch_browser(pw)
+        yield browser
+        browser.close()
+
+
+@pytest.fixture(scope="module")
+def system(tmp_path_factory, browser):
     root = tmp_path_factory.mktemp("ui")
     system = {"root": root, "sim": SimProcess(robots=ROBOTS, log_dir=root / "logs", bag_dir=root / "bags")}
     try:
         system["sim"].wait_running()
         probe = system["probe"] = SwarmProbe(ROBOTS)
         wait_until(lambda: all(probe.received(probe.pose_topic(i)) for i in range(ROBOTS)), 30, "poses")
-        with sync_playwright() as pw:
-            browser = launch_browser(pw)
-            system["errors"] = []
-            system["page"] = open_page(browser, system["sim"].url, system["errors"])
-            yield system
-            browser.close()
+        system["errors"] = []
+        system["page"] = open_page(browser, system["sim"].url, system["errors"])
+        yield system
+        system["page"].close()
     finally:
         if "probe" in system:
             system["probe"].close()
@@ -61,9 +85,51 @@ def sent_once(probe, topic: str) -> list:
     return sent
 
 
+ROBOT_SHAPES = """[...document.querySelectorAll('#layer-robots .robot')].map(g => [
+    Number(g.querySelector('circle').getAttribute('r')), Number(g.querySelector('line').getAttribute('x2')),
+    g.querySelector('circle').getAttribute('fill')])"""
+"""Each robot as the page draws it: body radius (m), heading length (m), fill colour."""
+
+
+def test_the_page_draws_robots_at_the_radius_the_server_sent(browser):
+    radius, gray = 0.3, "#123456"  # not the project's 0.17 m, nor its colour of an unknown behaviour
+    scene = SceneState(n_robots=2)
+    for i, (x, y, th) in enumerate([(-1.0, 0.5, 0.0), (1.0, -0.5, math.pi / 2)]):
+        scene.set_pose(i, 1, x, y, th)
+    empty = Arena(mission="standing_still", name="empty")
+    def greet(client: int) -> list[dict]:
+        said = hello(client=client, n_robots=2, url="")
+        said.update(robot_radius=radius, colors={**said["colors"], "unknown": gray})
+        return [said, {"type": "arena", "arena": empty.to_dict(), "arena_file": "", "mission": empty.mission,
+                       "seed": 1, "rate_factor": 1.0}]
+    server = UiServer(host="127.0.0.1", port=0, frame=lambda: scene.frame(time.monotonic()),
+                      on_action=lambda client, message: None, on_connect=greet, scene_rate=10.0)
+    errors: list[str] = []
+    try:
+        page = open_page(browser, server.url, errors)
+        assert page.evaluate("ui.config.robot_radius") == radius
+        assert page.evaluate(ROBOT_SHAPES) == [[radius, radius, gray]] * 2
+        # picking a robot by click uses the same radius: 0.25 m from its centre is on its body (not at 0.17 m)
+        click(page, -1.0 + 0.25, 0.5)
+        page.wait_for_function("ui.selected.size === 1", timeout=10_000)
+        assert page.evaluate("[...ui.selected]") == [0]
+        click(page, 1.0, -0.5 - 0.4)  # off both bodies: clears the selection
+        page.wait_for_function("ui.selected.size === 0", timeout=10_000)
+        screenshot(page, "radius_from_hello")
+        page.close()
+    finally:
+        server.close()
+    assert not errors, errors
+
+
 def test_live_view_shows_the_arena_robots_features_and_clock(ui):
     page, probe = ui["page"], ui["probe"]
     assert page.locator("#layer-robots .robot[visibility=visible]").count() == ROBOTS
+    assert page.evaluate("ui.config.robot_radius") == RADIUS
+    assert [shape[:2] for shape in page.evaluate(ROBOT_SHAPES)] == [[RADIUS, RADIUS]] * ROBOTS
+    buttons = page.locator("#behavior-buttons button")
+    assert buttons.evaluate_all("bs => bs.map(b => b.dataset.behavior)") == list(BEHAVIORS)
+    assert page.locator("#beacon-behavior option").all_inner_texts() == list(BEHAVIORS)
     assert page.locator("#layer-floor .patch").count() == 2  # the nest and the source
     assert page.locator("#features tr").count() == 23
     assert page.locator("#features tr").first.inner_text().startswith("average_speed")

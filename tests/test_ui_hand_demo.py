@@ -12,13 +12,13 @@ import json
 
 import numpy as np
 import pytest
+from ui_browser import HAND_SECONDS, HAND_TARGET, record_hand_aggregation
 
 from swarm_bags.reader import read_bag
 from swarm_bags.rollout import rollout_script
 from swarm_bags.trajectories import bag_rollout
 from swarm_behaviors.commands import Command
 from swarm_behaviors.script import DemoScript, ScriptEvent
-from ui_browser import HAND_SECONDS, HAND_TARGET, record_hand_aggregation
 
 pytestmark = pytest.mark.ros
 ROBOTS = 3

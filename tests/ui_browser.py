@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
+from ros_system import Probe, wait_until
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from ros_system import Probe, wait_until
 from swarm_behaviors.node import STATE_QOS
-from swarm_sim_node import topics
+from swarm_interface import topics
 
 REPO = Path(__file__).resolve().parent.parent
 SHOTS = REPO / "build" / "ui"
@@ -215,7 +215,8 @@ class HandRecording:
     answer: dict
     """The page's action-log entry of the Come command once the behaviours node answered."""
     sim_start: float
-    """Simulated time (s) of the newest poses when Record was clicked (the bag starts at or after it)."""
+    """Simulated time (s) of the newest poses once the recorder had started (it creates the bag directory
+    then; the bag starts at or just before it)."""
     sim_stop: float
     """Simulated time (s) when Record was clicked again."""
     wall_seconds: float
@@ -230,8 +231,9 @@ def record_hand_aggregation(out_dir: Path, name: str, *, robots: int = 3, rate_f
     Starts ``swarmgail sim --mission aggregation`` (its page records into ``out_dir``), opens the
     page in headless chromium and acts as a person: types the bag name, clicks Record, presses
     ``a`` (select all) and ``c`` (Come), clicks the arena centre, and clicks Record again once
-    ``seconds`` of simulated time (from the pose stamps) have passed since it clicked Record (the
-    bag ends about a second of simulated time later: the stop's round trip and the recorder's grace). Every wait has a deadline (``timeout`` wall seconds for the recording);
+    ``seconds`` of simulated time (from the pose stamps) have passed since the recorder started (the
+    bag ends about a second of simulated time later: the stop's round trip and the recorder's grace).
+    Every wait has a deadline (``timeout`` wall seconds for the recording);
     AssertionError when the page, the behaviours node or the simulator misbehaves.
     """
     from playwright.sync_api import sync_playwright
@@ -255,10 +257,13 @@ def record_hand_aggregation(out_dir: Path, name: str, *, robots: int = 3, rate_f
             try:
                 page = open_page(browser, sim.url, errors)
                 page.fill("#bag-name", name)
-                sim_start = probe.sim_time()  # the recorder starts at the first /clock after the click
                 page.click("#record")
                 started = wait_answer(page, timeout=30)
                 assert started["state"] == "ok", started
+                # the recorder starts at the first /clock it gets, after discovery: seconds later on a busy
+                # machine. It creates the bag directory then; the recording is timed from that moment.
+                wait_until((out_dir / name).exists, 30, f"the recorder to create {out_dir / name}")
+                sim_start = probe.sim_time()
                 page.wait_for_function("ui.scene.recording && ui.scene.recording.state === 'recording'",
                                        timeout=30_000)
                 page.keyboard.press("a")

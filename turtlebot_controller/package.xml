@@ -6,7 +6,8 @@
   <description>Policy runtime on a real or simulated TurtleBot 4 with a hardware protection layer</description>
   <maintainer email="swarmgail@example.org">SwarmGAIL developers</maintainer>
   <license>MIT</license>
-  <exec_depend>swarm_sim_node</exec_depend>
+  <exec_depend>swarm_interface</exec_depend>
+  <exec_depend>swarm_robot</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -15,6 +16,8 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <!-- irobot_create_msgs (hazard_detection) is imported when installed, as on every TurtleBot 4 -->
   <test_depend>python3-pytest</test_depend>
   <export>

@@ -65,8 +65,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from swarm_sim_node.batch import env_mask_array
-from swarm_sim_node.robot_model import ARENA_HALF, BLACK, GRAY, WHITE
+from swarm_robot.batch import env_mask_array
+from swarm_robot.robot_model import ARENA_HALF, BLACK, GRAY, WHITE
 
 BOUNDS = (-ARENA_HALF, -ARENA_HALF, ARENA_HALF, ARENA_HALF)
 """Default coverage bounds ``(xmin, ymin, xmax, ymax)`` in metres: the arena."""

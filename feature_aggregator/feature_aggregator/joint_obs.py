@@ -1,11 +1,11 @@
 """Layout of the joint observation of one robot: its local values, its swarm's features, the episode time.
 
 The vector has 34 values: the robot's 10 local observations
-(:data:`swarm_sim_node.robot_model.OBS_LABELS`: |v|, 5 lidar sectors, ground
+(:data:`swarm_robot.robot_model.OBS_LABELS`: |v|, 5 lidar sectors, ground
 one-hot, bumper), the 23 swarm-level features of its environment
 (:data:`feature_aggregator.features.FEATURE_LABELS`) and the time since the episode
 started (s), then the K local extras of a beyond-paper observation set
-(:mod:`swarm_sim_node.observation_sets`; K = 0 for the paper's), from ``EXTRAS_START`` on.
+(:mod:`swarm_robot.observation_sets`; K = 0 for the paper's), from ``EXTRAS_START`` on.
 The policy reads only ``LOCAL`` and the extras; the paper's GAIL discriminator only ``SWARM``
 (plus the action); the beyond-paper discriminator and critic may also read ``TIME``.
 """
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from feature_aggregator.features import FEATURE_LABELS
-from swarm_sim_node.robot_model import OBS_LABELS
+from swarm_robot.robot_model import OBS_LABELS
 
 TIME_LABEL = "episode_time"
 JOINT_LABELS = (*OBS_LABELS, *FEATURE_LABELS, TIME_LABEL)

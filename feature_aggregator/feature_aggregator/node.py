@@ -64,14 +64,14 @@ from std_srvs.srv import Trigger
 
 from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import TARGET_SPEED, MissionReward
-from swarm_sim_node.missions import MISSIONS
 from feature_aggregator.sampling import StampedSampler
-from swarm_sim_node import topics
-from swarm_sim_node.arena import Arena, ArenaError, load_arena
-from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.qos import subscription_events
-from swarm_sim_node.ros_messages import odometry_speed_of, pose_stamped_of, robot_poses_of, seconds_to_ns
-from swarm_sim_node.spin import run_node
+from swarm_interface import topics
+from swarm_interface.qos import subscription_events
+from swarm_interface.ros_messages import odometry_speed_of, pose_stamped_of, robot_poses_of, seconds_to_ns
+from swarm_interface.spin import run_node
+from swarm_robot.arena import Arena, ArenaError, load_arena
+from swarm_robot.missions import MISSIONS
+from swarm_robot.sensors import GroundSensor
 
 NODE_NAME = "feature_aggregator"
 COLOR_SOURCES = ("topic", "arena")
@@ -148,7 +148,7 @@ class FeatureAggregatorNode(Node):
         n = self.n_robots
         self.features = SwarmFeatures(n_envs=1, n_robots=n, bounds=arena.bounds)
         self.reward = MissionReward(mission=self.mission, n_envs=1, n_robots=n, target_speed=self._target_speed)
-        self._color_lookup = SwarmSim(arena, n_envs=1, n_robots=1) if self._lookup_colors else None
+        self._color_lookup = GroundSensor(arena) if self._lookup_colors else None
 
     def _add_pose(self, stream: int, data: bytes) -> None:
         stamp_ns, x, y = pose_stamped_of(data)[:3]
@@ -177,7 +177,7 @@ class FeatureAggregatorNode(Node):
         n = self.n_robots
         pos = np.array(values[:n], dtype=np.float64)[None]
         speed = np.array(values[n:2 * n], dtype=np.float64)[None]
-        colors = self._color_lookup.ground_color(pos) if self._color_lookup is not None else self._colors.copy()
+        colors = self._color_lookup(pos[..., 0], pos[..., 1]) if self._color_lookup is not None else self._colors.copy()
         dt = 0.0 if self._last_tick is None else (tick_ns - self._last_tick) / 1e9
         self._last_tick = tick_ns
         f = self.features.update(positions=pos, speeds=speed, colors=colors, dt=dt)

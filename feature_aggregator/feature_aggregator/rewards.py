@@ -36,10 +36,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm_sim_node.robot_model import BLACK, RADIUS, WHITE
-
-from swarm_sim_node.batch import env_mask_array
-from swarm_sim_node.missions import MISSIONS
+from swarm_robot.batch import env_mask_array
+from swarm_robot.missions import MISSIONS
+from swarm_robot.robot_model import BLACK, RADIUS, WHITE
 
 from .features import AVERAGE_SPEED, GROUPING
 
@@ -140,7 +139,8 @@ class MissionReward:
         self.picked_up[m] = 0
         self.delivered[m] = 0
 
-    def step(self, *, features: np.ndarray, positions: np.ndarray | None = None, colors: np.ndarray | None = None) -> np.ndarray:
+    def step(self, *, features: np.ndarray, positions: np.ndarray | None = None,
+             colors: np.ndarray | None = None) -> np.ndarray:
         """Reward of this control step, ``(E,)`` float64.
 
         features: (E, 23) from ``SwarmFeatures.update`` of this step; positions:

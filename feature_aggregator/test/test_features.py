@@ -20,7 +20,7 @@ from feature_aggregator.features import (
     cell_index,
     grouping,
 )
-from swarm_sim_node.robot_model import BLACK, GRAY, WHITE
+from swarm_robot.robot_model import BLACK, GRAY, WHITE
 
 G, W, B = GRAY, WHITE, BLACK
 

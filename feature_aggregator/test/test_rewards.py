@@ -4,8 +4,8 @@ import pytest
 
 from feature_aggregator.features import AVERAGE_SPEED, GROUPING, N_FEATURES, SwarmFeatures
 from feature_aggregator.rewards import REWARD_FORMULAS, MissionReward, feature_reward
-from swarm_sim_node.missions import MISSIONS
-from swarm_sim_node.robot_model import BLACK, GRAY, RADIUS, WHITE
+from swarm_robot.missions import MISSIONS
+from swarm_robot.robot_model import BLACK, GRAY, RADIUS, WHITE
 
 G, W, B = GRAY, WHITE, BLACK
 

@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
-from feature_aggregator.joint_obs import EXTRAS_START, LOCAL
-from swarm_sim_node.observation_sets import OBSERVATIONS, observation_labels
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
 from torch import nn
+
+from feature_aggregator.joint_obs import EXTRAS_START, LOCAL
+from swarm_robot.observation_sets import OBSERVATIONS, observation_labels
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW
 
 HIDDEN = (64, 64)
 """The policy's hidden layers (paper: MLP 64-64, tanh)."""

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from feature_aggregator.features import FEATURE_GROUPS
-from swarm_sim_node.missions import MISSIONS
-from swarm_sim_node.observation_sets import OBSERVATIONS
+from swarm_robot.missions import MISSIONS
+from swarm_robot.observation_sets import OBSERVATIONS
 
 ALGOS = ("gail", "ppo")
 ADVERSARIES = ("gail", "airl")
@@ -51,7 +51,8 @@ class TrainConfig:
     demo_source: str = ""
     """Source of the demonstrations for the plots: human, scripted or ppo (empty: from the bags)."""
     arena: str = ""
-    """Arena file, or a demonstration bag recorded in it (empty: the mission's ros2_ws/config/arenas/<mission>.json; train gail: the bags')."""
+    """Arena file, or a demonstration bag recorded in it (empty: the mission's ros2_ws/config/arenas/<mission>.json;
+    train gail: the bags')."""
     seed: int = 0
     """Seed of the policy, the discriminator and the training spawns (demonstrations replay from their bag's seed)."""
     timesteps: int = 1_000_000
@@ -113,23 +114,29 @@ class TrainConfig:
     bc_epochs: int = 0
     """Beyond the paper: epochs of behaviour cloning on the demonstrations before the first GAIL round (0: none)."""
     disc_transition: bool = True
-    """Beyond the paper (paper: off): the discriminator also sees the change of the swarm features over the step (GAIfO, AMP)."""
+    """Beyond the paper (paper: off): the discriminator also sees the change of the swarm features over the step
+    (GAIfO, AMP)."""
     disc_time: bool = True
     """Beyond the paper (paper: off): the discriminator also sees the episode time (s)."""
     disc_action: bool = False
-    """The discriminator sees the focal robot's action (paper: on); off: it judges the swarm's state transitions only."""
+    """The discriminator sees the focal robot's action (paper: on); off: it judges the swarm's state transitions
+    only."""
     disc_grad_penalty: float = 10.0
-    """Beyond the paper (paper: 0): weight of the gradient penalty on expert samples, w/2 E||grad_x D||^2 over the normalised inputs (R1; AMP uses 10)."""
+    """Beyond the paper (paper: 0): weight of the gradient penalty on expert samples, w/2 E||grad_x D||^2 over the
+    normalised inputs (R1; AMP uses 10)."""
     critic: str = "swarm"
-    """The value function's input: local (the policy's own values, paper) or, beyond the paper, swarm (also the swarm features and the episode time: a centralised critic; the deployed policy stays local)."""
+    """The value function's input: local (the policy's own values, paper) or, beyond the paper, swarm (also the swarm
+    features and the episode time: a centralised critic; the deployed policy stays local)."""
     adversary: str = "gail"
-    """Adversarial imitation algorithm: gail (paper) or airl (Fu et al. 2018, imitation's AIRL with the same discriminator as its reward)."""
+    """Adversarial imitation algorithm: gail (paper) or airl (Fu et al. 2018, imitation's AIRL with the same
+    discriminator as its reward)."""
     observation: str = "paper"
-    """The policy's local observation: paper (the 10 values) or, beyond the paper, heading or heading_patch (the 10 values, the arena-frame heading, a memory of the last coloured patch; swarm_sim_node.observation_sets)."""
+    """The policy's local observation: paper (the 10 values) or, beyond the paper, heading or heading_patch (the 10
+    values, the arena-frame heading, a memory of the last coloured patch; swarm_robot.observation_sets)."""
     torch_threads: int = 1
     """Torch intra-op threads (the simulator and the networks are small)."""
     protection: bool = False
-    """Model the real robots' hardware protection layer in the simulator (swarm_sim_node.protection)."""
+    """Model the real robots' hardware protection layer in the simulator (swarm_robot.protection)."""
 
     def __post_init__(self) -> None:
         self.demos = _as_tuple(self.demos, str)
@@ -230,7 +237,7 @@ class TrainConfig:
         Path(path).write_text(json.dumps(data, indent=2) + "\n")
 
     @classmethod
-    def load(cls, path: str | Path) -> "TrainConfig":
+    def load(cls, path: str | Path) -> TrainConfig:
         """Read a ``config.json``; unknown keys are an error naming them."""
         data = json.loads(Path(path).read_text())
         data.pop("_doc", None)
@@ -240,7 +247,7 @@ class TrainConfig:
             raise ValueError(f"{path}: unknown configuration fields {unknown}")
         return cls(**data)
 
-    def differences(self, other: "TrainConfig") -> list[str]:
+    def differences(self, other: TrainConfig) -> list[str]:
         """Names of the fields whose values differ from ``other``'s."""
         return [f.name for f in dataclasses.fields(self) if getattr(self, f.name) != getattr(other, f.name)]
 
@@ -254,10 +261,13 @@ def _as_tuple(value, kind) -> tuple:
 def field_docs(cls=TrainConfig) -> dict[str, str]:
     """The docstring under each field of a dataclass, read from its source."""
     tree = ast.parse(inspect.getsource(cls))
-    body = tree.body[0].body
+    cls_def = tree.body[0]
+    assert isinstance(cls_def, ast.ClassDef)
+    body = cls_def.body
     docs = {}
     for node, nxt in zip(body, body[1:]):
-        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+        if (isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name) and isinstance(nxt, ast.Expr)
+                and isinstance(nxt.value, ast.Constant)):
             docs[node.target.id] = " ".join(str(nxt.value.value).split())
     return docs
 

@@ -46,13 +46,14 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
+
 from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from swarm_bags.rollout import BUMPER, TIME_TOLERANCE, Rollout, env_seeds
 from swarm_behaviors.controller import SwarmBehaviors
+from swarm_robot.observation_sets import LocalExtras, colors_of
+from swarm_robot.robot_model import clamp_action
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.observation_sets import LocalExtras, colors_of
-from swarm_sim_node.robot_model import clamp_action
 
 from .bc_policy import BCRegressor, policy_returns, save_runtime
 from .spaces import to_normalized
@@ -63,7 +64,7 @@ MISSION = "foraging"
 
 def demo_path() -> str:
     """The shipped scripted foraging demonstration bag."""
-    from swarm_sim_node.workspace import BAG_DIR
+    from swarm_interface.workspace import BAG_DIR
     return str(BAG_DIR / MISSION / "demo")
 
 LocalPolicy = Callable[[np.ndarray], np.ndarray]
@@ -84,7 +85,7 @@ class Demonstrator:
     physics_dt: float
 
     @staticmethod
-    def from_bag(path: str | None = None) -> "Demonstrator":
+    def from_bag(path: str | None = None) -> Demonstrator:
         """The demonstrator of a demonstration bag (default: the shipped scripted foraging demonstration)."""
         from swarm_bags.trajectories import bag_script, load_demonstration
 
@@ -121,7 +122,7 @@ class ShadowExpert:
             self._next += 1
         return self.behaviors.act(pos=pos, theta=theta, bumper=contact, dt=self.demo.physics_dt)
 
-    def clone(self) -> "ShadowExpert":
+    def clone(self) -> ShadowExpert:
         """An independent copy (behaviour state, random draws and script position)."""
         out = ShadowExpert.__new__(ShadowExpert)
         out.demo, out._events, out._next = self.demo, self._events, self._next

@@ -19,10 +19,10 @@ import numpy as np
 from feature_aggregator.features import AVERAGE_SPEED
 from swarm_bags.rollout import Rollout, env_seeds, rollout_script
 from swarm_behaviors.missions import demo_script
-from swarm_sim_node.arena import Arena, load_arena
-from swarm_sim_node.missions import MISSIONS
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
-from swarm_sim_node.workspace import ARENA_DIR
+from swarm_interface.workspace import ARENA_DIR
+from swarm_robot.arena import Arena, load_arena
+from swarm_robot.missions import MISSIONS
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW
 
 from .rollouts import run_policy
 

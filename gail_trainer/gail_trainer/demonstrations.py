@@ -52,7 +52,7 @@ def from_rollout(rollout, *, source: str, names: Sequence[str] = (), observation
     """Demonstrations from one :class:`gail_trainer.rollouts.Rollout` (actions normalised as the policy acts),
     observed in set ``observation`` (the extras rebuilt from the rollout's headings and ground colours)."""
     from swarm_bags.trajectories import rollout_to_trajectories
-    from swarm_sim_node.observation_sets import extend_observations
+    from swarm_robot.observation_sets import extend_observations
 
     if observation != "paper":
         rollout = dataclasses.replace(rollout, obs=extend_observations(observation, rollout.obs, rollout.theta))
@@ -127,8 +127,9 @@ def combine(parts: Sequence[Demonstrations], *, source: str = "") -> Demonstrati
         raise ValueError(f"demos: the demonstrations cover different horizons {horizons} s")
     return Demonstrations(trajectories=tuple(t for p in parts for t in p.trajectories),
                           returns=tuple(r for p in parts for r in p.returns), source=source or sources[0],
-                          names=tuple(n for p in parts for n in p.names), seeds=tuple(s for p in parts for s in p.seeds),
-                          horizon=horizons[0], notes=tuple(n for p in parts for n in p.notes))
+                          names=tuple(n for p in parts for n in p.names),
+                          seeds=tuple(s for p in parts for s in p.seeds), horizon=horizons[0],
+                          notes=tuple(n for p in parts for n in p.notes))
 
 
 SESSION_FIELDS = {"robots": ("n_robots", "robots"), "control_period": ("control_period", "control period"),

@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_sim_node.missions import MISSIONS
 from swarm_bags.rollout import Rollout
+from swarm_robot.missions import MISSIONS
 from turtlebot_controller.policy_runtime import load_policy
 
 from .config import TrainConfig
@@ -138,13 +138,15 @@ def write_csv(rows: Sequence[EvalRow], path: str | Path) -> Path:
         writer.writerow(["run", "mission", "algo", "source", "stage", "episode", "return"])
         for r in rows:
             d = asdict(r)
-            writer.writerow([d["run"], d["mission"], d["algo"], d["source"], d["stage"], d["episode"], f"{d['ret']:.6g}"])
+            writer.writerow([d["run"], d["mission"], d["algo"], d["source"], d["stage"], d["episode"],
+                             f"{d['ret']:.6g}"])
     return path
 
 
 def read_csv(path: str | Path) -> list[EvalRow]:
     with open(path, newline="") as fh:
-        return [EvalRow(r["run"], r["mission"], r["algo"], r["source"], r["stage"], int(r["episode"]), float(r["return"]))
+        return [EvalRow(r["run"], r["mission"], r["algo"], r["source"], r["stage"], int(r["episode"]),
+                        float(r["return"]))
                 for r in csv.DictReader(fh)]
 
 
@@ -165,7 +167,7 @@ def plot_mission(ax, rows: Sequence[EvalRow], mission: str) -> None:
     groups = _groups([r for r in rows if r.mission == mission])
     rng = np.random.default_rng(0)
     labels = {"demonstration": "demo", "first": r"$\pi_0$", "final": r"$\pi_{final}$"}
-    for x, (algo, source, stage, values) in enumerate(groups):
+    for x, (_algo, source, stage, values) in enumerate(groups):
         color = SOURCE_COLORS[source][STAGES.index(stage)]
         if len(set(values)) > 1:
             parts = ax.violinplot([values], positions=[x], widths=0.8, showextrema=False)

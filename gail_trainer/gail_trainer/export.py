@@ -17,7 +17,7 @@ import numpy as np
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW
 from turtlebot_controller.policy_runtime import MlpPolicy, save_policy
 
 from .networks import LocalObsExtractor
@@ -48,8 +48,9 @@ def actor_layers(policy: ActorCriticPolicy) -> tuple[list[np.ndarray], list[np.n
 def runtime_policy(policy: ActorCriticPolicy, metadata: Mapping | None = None) -> MlpPolicy:
     """The numpy runtime equivalent of ``policy``'s deterministic actor (without writing files)."""
     weights, biases, activation = actor_layers(policy)
-    return MlpPolicy(weights=weights, biases=biases, activation=activation, obs_labels=policy.pi_features_extractor.labels,
-                     action_low=ACTION_LOW, action_high=ACTION_HIGH, metadata=metadata)
+    return MlpPolicy(weights=weights, biases=biases, activation=activation,
+                     obs_labels=policy.pi_features_extractor.labels, action_low=ACTION_LOW, action_high=ACTION_HIGH,
+                     metadata=metadata)
 
 
 def export_policy(policy: ActorCriticPolicy, path: str | Path, metadata: Mapping | None = None) -> Path:

@@ -239,7 +239,7 @@ def behaviour_cloning(cfg: TrainConfig, model: PPO, demonstrations: Demonstratio
 
 def write_demonstration_info(files: RunFiles, demos: Demonstrations) -> None:
     """Record the demonstrations' source, names and rollout returns next to the run (for evaluation)."""
-    info = {"source": demos.source, "names": list(demos.names), "returns": list(demos.returns), "seeds": list(demos.seeds),
-            "rollouts": len(demos.returns), "transitions": demos.n_transitions, "horizon_seconds": demos.horizon,
-            "horizon_notes": list(demos.notes)}
+    info = {"source": demos.source, "names": list(demos.names), "returns": list(demos.returns),
+            "seeds": list(demos.seeds), "rollouts": len(demos.returns), "transitions": demos.n_transitions,
+            "horizon_seconds": demos.horizon, "horizon_notes": list(demos.notes)}
     files.demonstrations.write_text(json.dumps(info, indent=2) + "\n")

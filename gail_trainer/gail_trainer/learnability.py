@@ -51,8 +51,9 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
-from swarm_sim_node.observation_sets import OBSERVATIONS
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
+
+from swarm_robot.observation_sets import OBSERVATIONS
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW
 
 from .bc_policy import (
     BCRegressor,

@@ -2,9 +2,9 @@
 
 Before it starts them, :func:`lockstep_nodes` refuses a domain where a node of one of
 their names already runs (a second trainer's nodes: both trainers' requests and replies
-would mix) with :class:`swarm_sim_node.domain.DomainBusy`, and reclaims the shared memory
+would mix) with :class:`swarm_interface.domain.DomainBusy`, and reclaims the shared memory
 of dead DDS processes. The children die with the trainer, however it dies
-(:func:`swarm_sim_node.processes.die_with_parent`).
+(:func:`swarm_interface.processes.die_with_parent`).
 
 On other hosts, start them by hand with the same parameters::
 
@@ -22,9 +22,9 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from swarm_bags.trajectories import load_demonstration
-from swarm_sim_node.arena import arena_to_json
-from swarm_sim_node.domain import refuse_busy_domain
-from swarm_sim_node.processes import die_with_parent, reclaim_stale_segments
+from swarm_interface.domain import refuse_busy_domain
+from swarm_interface.processes import die_with_parent, reclaim_stale_segments
+from swarm_robot.arena import arena_to_json
 
 from .swarm_task import is_bag
 
@@ -45,7 +45,7 @@ def lockstep_nodes(shards: Sequence[int], *, robots: int, arena_file: str | Path
                    check_domain: bool = True) -> Iterator[list[str]]:
     """Run one lock-step node per entry of ``shards`` (its env count); yields their names; stops them after.
 
-    Raises :class:`~swarm_sim_node.domain.DomainBusy` (``check_domain``) when nodes of these
+    Raises :class:`~swarm_interface.domain.DomainBusy` (``check_domain``) when nodes of these
     names already run in the ROS domain. ``arena_file`` may also be a demonstration bag (see
     :func:`gail_trainer.swarm_task.mission_arena`).
     """

@@ -8,8 +8,8 @@ For each mission the demonstration is the first shipped bag ``bags/<mission>/*/`
 ``ros2_ws/config/missions/<mission>.demo.json`` is rolled out in-process instead
 (marked ``script`` in the table). Each run uses the default configuration (paper
 protocol) unless ``--timesteps`` changes the budget; runs are spread over
-``--jobs`` processes (2: about 5 minutes for all six on 2 cores). Writes ``OUT/<mission>/`` (the runs), ``OUT/returns.csv``,
-the violin plots and ``OUT/table.md``, and prints the table.
+``--jobs`` processes (2: about 5 minutes for all six on 2 cores). Writes ``OUT/<mission>/``
+(the runs), ``OUT/returns.csv``, the violin plots and ``OUT/table.md``, and prints the table.
 """
 from __future__ import annotations
 
@@ -21,12 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_sim_node.missions import MISSIONS
+from swarm_robot.missions import MISSIONS
 
 
 def demonstration_for(mission: str) -> Path | None:
     """The first shipped demonstration bag of ``mission``, if any."""
-    from swarm_sim_node.workspace import BAG_DIR
+    from swarm_interface.workspace import BAG_DIR
 
     found = sorted(p.parent for p in (BAG_DIR / mission).glob("*/metadata.yaml"))
     return found[0] if found else None
@@ -48,7 +48,7 @@ def run_mission(mission: str, out: str, timesteps: int | None, seed: int) -> tup
         return mission, _shown(bag), time.perf_counter() - start
     from swarm_bags.rollout import rollout_script
     from swarm_behaviors.script import load_script
-    from swarm_sim_node.workspace import MISSION_DIR
+    from swarm_interface.workspace import MISSION_DIR
 
     from .swarm_task import mission_arena
 
@@ -62,7 +62,7 @@ def run_mission(mission: str, out: str, timesteps: int | None, seed: int) -> tup
 
 
 def _shown(path: Path) -> str:
-    from swarm_sim_node.workspace import REPO_ROOT
+    from swarm_interface.workspace import REPO_ROOT
 
     try:
         return str(path.resolve().relative_to(REPO_ROOT))

@@ -36,7 +36,7 @@ from torch import nn
 
 from feature_aggregator.features import FEATURE_GROUPS, N_FEATURES
 from feature_aggregator.joint_obs import EXTRAS_START, LOCAL, SWARM, TIME
-from swarm_sim_node.observation_sets import OBSERVATIONS, check_observation, observation_labels
+from swarm_robot.observation_sets import OBSERVATIONS, check_observation, observation_labels
 
 POLICY_HIDDEN = (64, 64)
 """Hidden layers of the policy and value MLPs (paper)."""
@@ -49,7 +49,7 @@ class LocalObsExtractor(BaseFeaturesExtractor):
 
     Args:
         observation_space: the joint observation space (34 + K,).
-        observation: the observation set (:mod:`swarm_sim_node.observation_sets`) with those K extras.
+        observation: the observation set (:mod:`swarm_robot.observation_sets`) with those K extras.
     """
 
     def __init__(self, observation_space: gym.spaces.Box, observation: str = "paper"):

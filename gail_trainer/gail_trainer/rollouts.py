@@ -14,8 +14,8 @@ import numpy as np
 
 from feature_aggregator.joint_obs import joint_obs
 from swarm_bags.rollout import Rollout
-from swarm_sim_node.arena import Arena
-from swarm_sim_node.robot_model import clamp_action
+from swarm_robot.arena import Arena
+from swarm_robot.robot_model import clamp_action
 
 from .sim_backend import LocalSim
 from .spaces import to_physical

@@ -14,7 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena
+from swarm_robot.arena import Arena
 from swarm_sim_node.lockstep import MAX_SEED, LockstepSim, SimState
 
 

@@ -4,7 +4,7 @@ An agent slot is one robot of one environment. Its observation is the joint vect
 ``(34 + K,)`` float32 of :mod:`feature_aggregator.joint_obs`: the robot's 10 local values
 (``LOCAL``), the 23 swarm features of its environment (``SWARM``), the episode time (``TIME``, s),
 then the K extras of its
-observation set (:mod:`swarm_sim_node.observation_sets`; none in the paper's).
+observation set (:mod:`swarm_robot.observation_sets`; none in the paper's).
 
 The policy acts in the normalised box ``[-1, 1]^2``; :func:`to_physical` maps it
 affinely to the robot's (v m/s, w rad/s) limits ``[0, 0.31] x [-1.9, 1.9]`` and
@@ -18,8 +18,8 @@ import numpy as np
 from gymnasium import spaces
 
 from feature_aggregator.joint_obs import JOINT_LABELS, LOCAL, SWARM
-from swarm_sim_node.observation_sets import OBSERVATIONS, check_observation
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW
+from swarm_robot.observation_sets import OBSERVATIONS, check_observation
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW
 
 OBS_DIM = len(JOINT_LABELS)
 """Length of the joint observation (10 local + 23 swarm features + the episode time)."""

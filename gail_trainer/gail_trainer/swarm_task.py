@@ -5,7 +5,7 @@ commands for one control period (1 s of 0.1 s physics substeps by default), then
 the swarm features are updated with ``dt = control_period`` and the mission reward
 of the step is computed from them. The local observation is the simulator's 10 values
 followed by the extras of the task's observation set
-(:mod:`swarm_sim_node.observation_sets`). An episode is ``episode_steps`` control steps
+(:mod:`swarm_robot.observation_sets`). An episode is ``episode_steps`` control steps
 (51 s / 1 s = 51 by default); all envs reset together.
 """
 from __future__ import annotations
@@ -17,9 +17,9 @@ import numpy as np
 
 from feature_aggregator.features import BOUNDS, SwarmFeatures
 from feature_aggregator.rewards import MissionReward
-from swarm_sim_node.missions import MISSIONS
-from swarm_sim_node.observation_sets import LocalExtras
-from swarm_sim_node.arena import Arena, ArenaError, load_arena
+from swarm_robot.arena import Arena, ArenaError, load_arena
+from swarm_robot.missions import MISSIONS
+from swarm_robot.observation_sets import LocalExtras
 
 from .sim_backend import SimBackend
 
@@ -31,7 +31,7 @@ def default_arena_path(mission: str) -> Path:
     """The shipped arena of ``mission``: ``ros2_ws/config/arenas/<mission>.json``."""
     if mission not in MISSIONS:
         raise ValueError(f"mission: unknown {mission!r}; expected one of {', '.join(MISSIONS)}")
-    from swarm_sim_node.workspace import ARENA_DIR
+    from swarm_interface.workspace import ARENA_DIR
     return ARENA_DIR / f"{mission}.json"
 
 

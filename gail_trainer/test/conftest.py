@@ -5,14 +5,15 @@ from pathlib import Path
 
 import pytest
 
-from swarm_sim_node.workspace import BAG_DIR
+from swarm_interface.workspace import BAG_DIR
 
 
 def shipped_bag(mission: str) -> Path:
     """The shipped demonstration bag of ``mission`` (``bags/<mission>/demo``)."""
     path = BAG_DIR / mission / "demo"
     if not (path / "metadata.yaml").is_file():
-        pytest.fail(f"the shipped demonstration bag {path} is missing (make it with swarmgail demo, see bags/README.md)")
+        pytest.fail(f"the shipped demonstration bag {path} is missing "
+                    "(make it with swarmgail demo, see bags/README.md)")
     return path
 
 

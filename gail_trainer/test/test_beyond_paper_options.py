@@ -12,7 +12,7 @@ from gail_trainer.networks import SwarmCriticPolicy, SwarmDiscriminator
 from gail_trainer.spaces import action_space, observation_space, to_physical
 from gail_trainer.train import train
 from gail_trainer.training import make_env, make_ppo
-from swarm_sim_node.workspace import BAG_DIR
+from swarm_interface.workspace import BAG_DIR
 
 
 def joint_batch(rng, n=128):

@@ -3,12 +3,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from gail_trainer.bc_policy import BCRegressor, save_runtime
 from gail_trainer.dagger import LABELS, Demonstrator, collect, dagger, finetune_ppo
 from gail_trainer.learnability import demonstration_rollout
 from gail_trainer.rollouts import run_policy, runtime_actor
 from gail_trainer.swarm_task import mission_arena
-from swarm_sim_node.observation_sets import extend_observations
+from swarm_robot.observation_sets import extend_observations
 from turtlebot_controller.policy_runtime import load_policy
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

@@ -10,8 +10,8 @@ from gail_trainer.demonstrations import fit_to_demonstrations, load_demonstratio
 from gail_trainer.rollouts import run_policy
 from gail_trainer.swarm_task import default_arena_path, mission_arena
 from swarm_bags.rollout_bag import write_rollout_bag
-from swarm_sim_node.arena import Arena, arena_to_json
-from swarm_sim_node.workspace import BAG_DIR
+from swarm_interface.workspace import BAG_DIR
+from swarm_robot.arena import Arena, arena_to_json
 from swarmgail.cli import main as swarmgail
 
 MISSION = "full_speed"
@@ -22,7 +22,8 @@ def drive(local, features):
 
 
 def demo_bag(path, *, robots=3, control_period=1.0, arena: Arena | None = None, seconds=5.0):
-    """A demonstration bag of ``robots`` robots driving in circles for ``seconds`` s (source ppo: read from its topics)."""
+    """A demonstration bag of ``robots`` robots driving in circles for ``seconds`` s (source ppo: read from its
+    topics)."""
     arena = arena or mission_arena(MISSION)
     rollout = run_policy(drive, arena=arena, seeds=[3], n_robots=robots, episode_seconds=seconds,
                          control_period=control_period)
@@ -52,7 +53,8 @@ def test_settings_not_given_are_taken_from_the_bags(bags):
     # the recorded arena under another name, or the mission's file named explicitly, agree
     assert fit_to_demonstrations(gail(bags, "wide", arena=str(bags["wide_arena"])), given={"arena"}).arena == \
         str(bags["wide_arena"])
-    assert fit_to_demonstrations(gail(bags, "three", arena=str(default_arena_path(MISSION))), given={"arena"}).robots == 3
+    assert fit_to_demonstrations(gail(bags, "three", arena=str(default_arena_path(MISSION))),
+                                 given={"arena"}).robots == 3
 
 
 def test_contradictions_name_both_values_and_the_bag(bags):

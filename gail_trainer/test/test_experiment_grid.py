@@ -108,7 +108,8 @@ def test_tiny_grid_runs_in_parallel_resumes_a_killed_run_and_reports_its_csvs(lo
     evals = [read_csv(run_dir(spec.out, "paper", "full_speed", "scripted", s) / EVALUATION_CSV) for s in (0, 1)]
     demo = {(r.episode, r.ret) for rows_ in evals for r in rows_ if r.stage == "demonstration"}
     expected = [mean_std_n([ret for _, ret in sorted(demo)])]
-    expected += [mean_std_n([r.ret for rows_ in evals for r in rows_ if r.stage == stage]) for stage in ("first", "final")]
+    expected += [mean_std_n([r.ret for rows_ in evals for r in rows_ if r.stage == stage])
+                 for stage in ("first", "final")]
     for text, (mean, std, n) in zip(row[:3], expected):
         got = parse_cell(text)
         assert got[2] == n and got[0] == pytest.approx(mean, abs=0.006) and got[1] == pytest.approx(std, abs=0.006)

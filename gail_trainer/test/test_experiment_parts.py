@@ -50,7 +50,8 @@ def test_variants_run_on_the_missions_the_paper_could_not_imitate():
         "observation"] == "heading_patch"
 
 
-@pytest.mark.parametrize("bad, field", [({"missions": ("swimming",)}, "missions"), ({"sources": ("teleop",)}, "sources"),
+@pytest.mark.parametrize("bad, field", [({"missions": ("swimming",)}, "missions"),
+                                        ({"sources": ("teleop",)}, "sources"),
                                         ({"variants": ("magic",)}, "variants"), ({"runs": 0}, "runs")])
 def test_bad_spec_names_the_field(bad, field):
     with pytest.raises(ValueError, match=field):
@@ -134,9 +135,9 @@ def test_default_discriminator_keeps_the_papers_state_layout():
 
 
 def test_beyond_paper_options_train_and_keep_the_untrained_initial_policy(tmp_path):
-    from gail_trainer.train import train
     from gail_trainer.run_files import RunFiles
-    from swarm_sim_node.workspace import BAG_DIR
+    from gail_trainer.train import train
+    from swarm_interface.workspace import BAG_DIR
     from turtlebot_controller.policy_runtime import load_policy
 
     base = dict(algo="gail", mission="dispersion", demos=(str(BAG_DIR / "dispersion" / "demo"),), envs=2,
@@ -150,8 +151,13 @@ def test_beyond_paper_options_train_and_keep_the_untrained_initial_policy(tmp_pa
 
 
 def test_scaled_arena_and_script_keep_the_density(tmp_path):
-    from gail_trainer.experiment.scaling import (density_factor, read_rows, scale_arena, scale_reference_job,
-                                                 scale_script)
+    from gail_trainer.experiment.scaling import (
+        density_factor,
+        read_rows,
+        scale_arena,
+        scale_reference_job,
+        scale_script,
+    )
     from swarm_behaviors.missions import demo_script
 
     arena = mission_arena("foraging")

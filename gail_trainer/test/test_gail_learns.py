@@ -45,7 +45,7 @@ from gail_trainer.train import train
 from swarm_bags.rollout import rollout_script
 from swarm_bags.trajectories import bag_rollout, rollout_to_trajectories
 from swarm_behaviors.missions import demo_script
-from swarm_sim_node.workspace import BAG_DIR
+from swarm_interface.workspace import BAG_DIR
 
 MISSION = "controlled_speed"
 ROUNDS, ENVS, ROBOTS = 10, 2, 3
@@ -159,4 +159,5 @@ def test_the_default_imitates_aggregation_from_the_scripted_bag_and_beats_standi
     print(f"seed {seed}: final {final.mean():.1f} ± {final.std():.1f}, standing still {still.mean():.1f} ± "
           f"{still.std():.1f}")
     assert final.mean() > still.mean() + margin(final, still), \
-        f"final {final.mean():.1f} ± {final.std():.1f} does not beat standing still {still.mean():.1f} ± {still.std():.1f}"
+        f"final {final.mean():.1f} ± {final.std():.1f} does not beat standing still {still.mean():.1f} ± " \
+        f"{still.std():.1f}"

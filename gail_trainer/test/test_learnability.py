@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch as th
+
 from gail_trainer.bc_policy import BCRegressor, load_into_sb3, save_runtime
 from gail_trainer.learnability import (
     demonstration_rollout,
@@ -12,7 +13,7 @@ from gail_trainer.learnability import (
     perturbed_dataset,
     rollout_dataset,
 )
-from swarm_sim_node.observation_sets import observation_labels
+from swarm_robot.observation_sets import observation_labels
 from turtlebot_controller.policy_runtime import load_policy
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

@@ -5,13 +5,14 @@ import numpy as np
 import pytest
 
 from feature_aggregator.features import AVERAGE_SPEED, GROUPING
-from gail_trainer.demo_returns import main as demo_returns_main, mission_returns
+from gail_trainer.demo_returns import main as demo_returns_main
+from gail_trainer.demo_returns import mission_returns
 from gail_trainer.swarm_task import mission_arena
-from swarm_sim_node.missions import MISSIONS
 from swarm_behaviors import missions
 from swarm_behaviors.missions import demo_script, script_path
 from swarm_behaviors.script import load_script
-from swarm_sim_node.robot_model import BLACK, WHITE
+from swarm_robot.missions import MISSIONS
+from swarm_robot.robot_model import BLACK, WHITE
 
 MISSION_DIR = Path(__file__).resolve().parents[2] / "ros2_ws" / "config" / "missions"
 SEEDS = range(5)

@@ -4,7 +4,7 @@ import pytest
 
 from gail_trainer.evaluation import read_csv
 from gail_trainer.mission_table import demonstration_for, main
-from swarm_sim_node.workspace import BAG_DIR
+from swarm_interface.workspace import BAG_DIR
 
 
 def test_the_table_is_the_mean_and_spread_of_each_stages_evaluated_returns(tmp_path, capsys):

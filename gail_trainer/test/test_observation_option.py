@@ -9,9 +9,9 @@ from gail_trainer.demonstrations import bag_demonstrations, from_rollout, load_d
 from gail_trainer.evaluation import policy_rollout
 from gail_trainer.swarm_task import mission_arena
 from gail_trainer.train import train
-from swarm_sim_node.observation_sets import observation_labels
-from swarm_sim_node.robot_model import OBS_DIM
-from swarm_sim_node.workspace import BAG_DIR
+from swarm_interface.workspace import BAG_DIR
+from swarm_robot.observation_sets import observation_labels
+from swarm_robot.robot_model import OBS_DIM
 from turtlebot_controller.core import ControllerCore
 from turtlebot_controller.policy_runtime import load_policy
 

@@ -6,7 +6,7 @@ import numpy as np
 from gail_trainer.config import TrainConfig, add_config_arguments, config_from_args
 from gail_trainer.evaluation import evaluate_policy
 from gail_trainer.training import make_backend
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW, OBS_LABELS
 from turtlebot_controller.policy_runtime import save_policy
 
 

@@ -4,12 +4,12 @@ import pytest
 import rclpy
 from std_msgs.msg import Float64MultiArray
 
-from gail_trainer.lockstep_launch import lockstep_nodes
-from swarm_sim_node.domain import DomainBusy
 from gail_trainer.lockstep_client import GailTrainerNode
+from gail_trainer.lockstep_launch import lockstep_nodes
 from gail_trainer.sim_backend import LocalSim
 from gail_trainer.swarm_task import SwarmTask, default_arena_path, mission_arena
 from gail_trainer.swarm_vec_env import SwarmVecEnv
+from swarm_interface.domain import DomainBusy
 from swarm_sim_node.lockstep import OP_STEP, LockstepError, decode_reply, encode_request
 from swarm_sim_node.lockstep_node import to_float64_array
 

@@ -5,14 +5,14 @@ import pytest
 from feature_aggregator.features import N_FEATURES, SwarmFeatures
 from feature_aggregator.rewards import feature_reward
 from gail_trainer.rollouts import run_policy
-from swarm_bags.rollout import rollout_script
 from gail_trainer.swarm_task import mission_arena
+from swarm_bags.rollout import rollout_script
 from swarm_behaviors.commands import Command, CommandError
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_behaviors.missions import demo_script
 from swarm_behaviors.script import DemoScript, ScriptEvent
+from swarm_robot.robot_model import OBS_DIM, V_MAX
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import OBS_DIM, V_MAX
 
 RANDOM_ALL = DemoScript(events=(ScriptEvent(0.0, Command(behavior="random")),))
 ARENA = mission_arena("full_speed")
@@ -65,7 +65,8 @@ def test_event_applies_at_its_time_mid_period():
 
 
 def test_events_after_the_duration_never_apply():
-    script = DemoScript(events=(ScriptEvent(0.0, Command(behavior="random")), ScriptEvent(60.0, Command(behavior="stop"))))
+    script = DemoScript(events=(ScriptEvent(0.0, Command(behavior="random")),
+                                ScriptEvent(60.0, Command(behavior="stop"))))
     r = rollout_script(script, arena=ARENA, n_envs=1, n_robots=3, seeds=0, duration=3.0)
     assert (r.acts[:, :, :, 0] > 0).any()
 
@@ -111,6 +112,7 @@ def test_foraging_features_and_rewards_come_from_the_shared_cores():
     sim = SwarmSim(arena, n_envs=1, n_robots=3)
     expected = [feats.update(positions=r.pos[0], speeds=r.obs[0, ..., 0], colors=sim.ground_color(r.pos[0]), dt=0.0)]
     for t in range(1, r.n_steps + 1):
-        expected.append(feats.update(positions=r.pos[t], speeds=r.obs[t, ..., 0], colors=sim.ground_color(r.pos[t]), dt=1.0))
+        expected.append(feats.update(positions=r.pos[t], speeds=r.obs[t, ..., 0], colors=sim.ground_color(r.pos[t]),
+                                     dt=1.0))
     assert np.allclose(np.stack(expected), r.features, atol=1e-6)
     assert r.features[-1, 0, 18:22].sum() > 0 and r.returns[0] > 0

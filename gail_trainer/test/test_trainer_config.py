@@ -8,7 +8,14 @@ from gail_trainer.config import TrainConfig, add_config_arguments, config_from_a
 from gail_trainer.run_files import RunConflict, open_run, snapshot_rounds
 from gail_trainer.swarm_task import mission_arena
 from swarm_sim_node.lockstep import (
-    OP_RESET, OP_STEP, LockstepError, LockstepSim, SimState, decode_reply, decode_request, encode_reply,
+    OP_RESET,
+    OP_STEP,
+    LockstepError,
+    LockstepSim,
+    SimState,
+    decode_reply,
+    decode_request,
+    encode_reply,
     encode_request,
 )
 

@@ -75,8 +75,8 @@ def test_ppo_rollouts_are_bags_that_gail_takes_like_demonstrations(tmp_path):
 
 
 def killed_and_resumed(args: list[str], out, *, after_round: int) -> int:
-    """SIGKILL ``swarmgail train ... --out out`` once checkpoint ``after_round`` is complete, then rerun it; the round it
-    resumed at."""
+    """SIGKILL ``swarmgail train ... --out out`` once checkpoint ``after_round`` is complete, then rerun it; the round
+    it resumed at."""
     command = [sys.executable, "-m", "swarmgail.cli", *args, "--out", str(out)]
     resumed_at = kill_at_checkpoint(command, out, after_round=after_round, timeout=240)
     assert swarmgail([*args, "--out", str(out)]) == 0

@@ -13,8 +13,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_beacons
 from swarm_behaviors.command_client import EXIT_REJECTED
+from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_beacons
 from swarmgail.ros2_cli import generated_id, publish_message
 
 
@@ -46,7 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     clear_parser = sub.add_parser("clear", help="remove every beacon", description="remove every beacon")
     for p in (set_parser, clear_parser):
         p.add_argument("--id", default=None, help="tag of the set, echoed in the status (default: generated)")
-        p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node, per phase: discovery, then the answer (default 10)")
+        p.add_argument("--timeout", type=float, default=10.0,
+                       help="seconds to wait for the node, per phase: discovery, then the answer (default 10)")
         p.add_argument("--dry-run", action="store_true", help="print the message and the ros2 command; send nothing")
 
 
@@ -59,7 +60,7 @@ def build_beacons(args: argparse.Namespace) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm_sim_node import topics
+    from swarm_interface import topics
 
     try:
         message = build_beacons(args)

@@ -23,15 +23,15 @@ import time
 from pathlib import Path
 
 from swarmgail.node_params import write_params_file
-from swarmgail.orchestrator import (NodeSpec, Supervisor, describe_exit, install_stop_handlers,
-                                    restore_handlers, watch)
+from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers, watch
 from swarmgail.ros_env import apply_ros_defaults, describe
 
 MODULE = "turtlebot_controller.node"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--policy", required=True, type=Path, help="exported policy (runs/NAME/policy or a run directory)")
+    parser.add_argument("--policy", required=True, type=Path,
+                        help="exported policy (runs/NAME/policy or a run directory)")
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--robots", type=int, default=None, metavar="N", help="drive robots 0..N-1 (default: all)")
     which.add_argument("--robot", type=int, default=None, metavar="I", help="drive robot I only")
@@ -49,9 +49,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def controller_parameters(robot: int, *, swarm: int, policy: Path, control_rate: float, lidar_source: str,
                           protection: bool) -> dict:
-    """The parameters of robot ``robot``'s controller against the simulator."""
+    """The parameters of robot ``robot``'s controller against the simulator: its laser frame is the base
+    frame (``scan_yaw`` 0, not a TurtleBot 4's +90 deg) and its poses are exact (never "frozen")."""
     return {"robot": robot, "robots": list(range(swarm)), "policy": str(policy), "control_rate": float(control_rate),
-            "lidar_source": lidar_source, "bumper_source": "bumper", "protection": protection, "use_sim_time": True}
+            "lidar_source": lidar_source, "bumper_source": "bumper", "protection": protection, "use_sim_time": True,
+            "scan_yaw": 0.0, "pose_freeze_timeout": 0.0}
 
 
 def _robots(args: argparse.Namespace, swarm: int) -> list[int]:
@@ -137,7 +139,7 @@ def make_watcher():
     from std_msgs.msg import String
 
     from swarm_bags.recorder_node import SESSION_QOS
-    from swarm_bags.topics import SESSION
+    from swarm_interface.topics import SESSION
     from turtlebot_controller.status import StatusBoard, status_topic
 
     class Watcher(Node):

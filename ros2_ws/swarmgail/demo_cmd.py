@@ -12,7 +12,7 @@ described in :mod:`swarm_bags.demo_recording`.
 The simulator runs ``--rate-factor`` times faster than real time (default 4). Before
 it starts its nodes it listens to the ROS domain for a few seconds and refuses to run
 where another simulator or swarm already runs (its services and clock would be this
-run's: :func:`swarm_sim_node.domain.refuse_busy_domain`). While it runs it prints the
+run's: :func:`swarm_interface.domain.refuse_busy_domain`). While it runs it prints the
 episode time, messages and bytes written every ``--progress-period`` seconds.
 Exit status 0 on a complete bag, 2 on bad arguments, 1 when the system fails
 (a busy domain, a node dies, a step times out, an event is rejected, the bag has
@@ -27,8 +27,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from swarm_sim_node.workspace import ARENA_DIR
 from swarm_bags.errors import BagError
+from swarm_interface.workspace import ARENA_DIR
 
 DEFAULT_RATE = 4.0
 DEMO_MAX_LATENCY = 30.0
@@ -36,7 +36,7 @@ DEMO_MAX_LATENCY = 30.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from swarm_sim_node.missions import MISSIONS
+    from swarm_robot.missions import MISSIONS
 
     parser.add_argument("--mission", required=True, choices=MISSIONS, help="mission whose scripted demo to run")
     parser.add_argument("--out", required=True, type=Path, help="bag directory to create, e.g. bags/foraging")
@@ -53,10 +53,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def prepare(args: argparse.Namespace):
-    """Validate the arguments: (script, arena path, arena JSON, node parameters, duration); ValueError naming the problem."""
+    """Validate the arguments: (script, arena path, arena JSON, node parameters, duration); ValueError naming the
+    problem."""
+    from swarm_bags.session import read_arena_file
     from swarm_behaviors.missions import demo_script
     from swarmgail import sim_cmd
-    from swarm_bags.session import read_arena_file
 
     if args.out.exists():
         raise ValueError(f"{args.out} exists already; choose another --out or remove it")
@@ -72,7 +73,7 @@ def prepare(args: argparse.Namespace):
     duration = script.duration if args.duration is None else args.duration
     arena_path = (ARENA_DIR / f"{args.mission}.json").resolve()
     arena = read_arena_file(arena_path)
-    from swarm_sim_node.arena import parse_arena
+    from swarm_robot.arena import parse_arena
 
     parsed = parse_arena(arena)
     parsed.check_capacity(args.robots)
@@ -91,13 +92,13 @@ def prepare(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from swarm_bags.demo_recording import DemoError, record_demo
     from swarm_behaviors.commands import CommandError
+    from swarm_interface.domain import DomainBusy, refuse_busy_domain
     from swarmgail.node_params import ConfigError, write_params_file
     from swarmgail.orchestrator import Supervisor, install_stop_handlers, restore_handlers
-    from swarm_sim_node.domain import DomainBusy, refuse_busy_domain
     from swarmgail.ros_env import EXPORTED, apply_ros_defaults, describe
     from swarmgail.sim_cmd import NODES
-    from swarm_bags.demo_recording import DemoError, record_demo
 
     try:
         script, arena_path, arena, params, duration = prepare(args)

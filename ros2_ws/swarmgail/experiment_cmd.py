@@ -18,7 +18,7 @@ import signal
 import sys
 from pathlib import Path
 
-from swarm_sim_node.missions import MISSIONS
+from swarm_robot.missions import MISSIONS
 
 
 def _names(text: str, allowed) -> tuple[str, ...]:
@@ -39,7 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "bags/<mission>/hand, where there is one; default scripted,ppo)")
     parser.add_argument("--runs", type=int, default=None, help="GAIL runs (seeds) per cell (default: 5, quick: 2)")
     parser.add_argument("--first-seed", type=int, default=0,
-                        help="seeds of every cell: FIRST_SEED .. FIRST_SEED + runs - 1 (default 0; e.g. 100 for held-out seeds)")
+                        help="seeds of every cell: FIRST_SEED .. FIRST_SEED + runs - 1 "
+                             "(default 0; e.g. 100 for held-out seeds)")
     parser.add_argument("--variants", default="paper",
                         help=f"trainer variants, comma-separated or all ({', '.join(VARIANTS)}; default paper)")
     parser.add_argument("--out", required=True, help="experiment directory (results/NAME)")
@@ -52,15 +53,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--report-only", action="store_true", help="only rewrite REPORT.md from the results on disk")
     parser.add_argument("--compare-with", default=None, metavar="DIR",
                         help="another experiment directory whose scores the report sets beside these, cell by cell")
-    parser.add_argument("--notes", default=None, metavar="FILE", help="a markdown file the report includes after its header")
+    parser.add_argument("--notes", default=None, metavar="FILE",
+                        help="a markdown file the report includes after its header")
 
 
 def run(args: argparse.Namespace) -> int:
     from gail_trainer.experiment import run_experiment
-    from gail_trainer.experiment.engine import ExperimentConflict
+    from gail_trainer.experiment.engine import EngineStartError, ExperimentConflict
     from gail_trainer.experiment.grid import SOURCES, VARIANTS, ExperimentSpec
     from gail_trainer.experiment.report import write_report
-    from gail_trainer.experiment.engine import EngineStartError
     from gail_trainer.run_files import RunConflict
 
     try:

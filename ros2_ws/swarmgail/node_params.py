@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from swarm_sim_node.workspace import CONFIG_DIR, MISSION_DIR
+from swarm_interface.workspace import CONFIG_DIR, MISSION_DIR
 
 
 class ConfigError(ValueError):

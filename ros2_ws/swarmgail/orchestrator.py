@@ -4,10 +4,10 @@ Each node runs as ``python -m <module> --ros-args --params-file <file>`` in its 
 process group, so a Ctrl-C in the terminal reaches only the orchestrator, which then
 stops the children in order: SIGINT (rclpy shuts down cleanly), then SIGTERM, then
 SIGKILL after the grace periods. On Linux the children also get SIGTERM if the
-orchestrator itself dies (:func:`swarm_sim_node.processes.die_with_parent`). Each node's
+orchestrator itself dies (:func:`swarm_interface.processes.die_with_parent`). Each node's
 stdout and stderr go to ``<log_dir>/<name>.log``. Before the first node starts, the
 shared-memory segments of dead FastDDS processes are reclaimed
-(:func:`swarm_sim_node.processes.reclaim_stale_segments`).
+(:func:`swarm_interface.processes.reclaim_stale_segments`).
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from swarm_sim_node.processes import die_with_parent, reclaim_stale_segments
+from swarm_interface.processes import die_with_parent, reclaim_stale_segments
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,15 @@ otherwise it names the silent robot and its topics and exits 1), then optionally
 records the session with ``swarmgail record`` and prints a status line that names any
 robot whose topics fall silent. The controllers run on the robots themselves
 (``turtlebot_controller``, see its README). Robot ids are 0..N-1, the aggregator's and
-the recorder's numbering; ``--namespace`` and ``--pose-topic`` are topic templates
-with ``{i}``.
+the recorder's numbering. ``--namespace`` and ``--pose-topic`` are a template with ``{i}``
+(``/tb4_{i}``) or one name per robot, comma-separated (``/robot1,/robot2,/robot3``, as in
+the TurtleBot 4 manual); robot k's topics are remapped onto the interface's ``/robot_k/...``
+for the aggregator. Discovery is the environment's (``ROS_DOMAIN_ID``,
+``ROS_AUTOMATIC_DISCOVERY_RANGE``; ROS's defaults, domain 0 and the subnet, when unset),
+printed at start. The aggregator and the watcher subscribe best effort, which matches the
+Create 3's best-effort odometry and reliable publishers alike. ``--pose-relay`` also starts
+the base station's pose relay (``/swarm/poses``, one PoseArray; controllers then read it
+with ``pose_array_topic:=/swarm/poses``).
 """
 from __future__ import annotations
 
@@ -20,12 +27,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from swarm_sim_node.workspace import ARENA_DIR
+from swarm_interface import topics as T
+from swarm_interface.workspace import ARENA_DIR
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers
-from swarmgail.ros_env import apply_ros_defaults, describe
+from swarmgail.ros_env import describe_discovery, lab_env
 
 AGGREGATOR = NodeSpec("feature_aggregator", "feature_aggregator.node")
+RELAY = NodeSpec("pose_relay", "turtlebot_controller.pose_relay")
 KINDS = ("pose", "odom", "scan")
 
 
@@ -34,9 +43,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robots", required=True, help="robot ids, comma-separated: 0,1,...,N-1")
     parser.add_argument("--record", type=Path, default=None, help="record the session into this bag directory")
     parser.add_argument("--arena", type=Path, default=None, help="arena file (default: the mission's)")
-    parser.add_argument("--namespace", default="/robot_{i}", help="robot topic prefix (default /robot_{i})")
+    parser.add_argument("--namespace", default="/robot_{i}",
+                        help="robot topic prefix: a template with {i} or one per robot, comma-separated "
+                             "(default /robot_{i}; e.g. /robot1,/robot2)")
     parser.add_argument("--pose-topic", default="/vicon/robot_{i}/robot_{i}",
-                        help="motion-capture pose topic (default /vicon/robot_{i}/robot_{i})")
+                        help="motion-capture pose topic: a template with {i} or one per robot, comma-separated "
+                             "(default /vicon/robot_{i}/robot_{i})")
+    parser.add_argument("--pose-relay", action="store_true",
+                        help="also relay every robot's pose into one PoseArray on /swarm/poses for the controllers")
     parser.add_argument("--wait", type=float, default=10.0, help="seconds to wait for every robot's topics")
     parser.add_argument("--silent-after", type=float, default=1.0, help="seconds after which a topic is silent")
     parser.add_argument("--duration", type=float, default=None, help="stop after this many wall seconds")
@@ -54,9 +68,31 @@ def robot_ids(text: str) -> list[int]:
     return sorted(ids)
 
 
+def per_robot(text: str, n: int, what: str) -> list[str]:
+    """Robot k's name from a template with ``{i}`` or a comma-separated list of ``n`` names."""
+    if "{i}" in text:
+        return [T.robot_topic(text, k) for k in range(n)]
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if len(names) != n:
+        raise ValueError(f"{what} must be a template with {{i}} or {n} comma-separated names, one per robot, "
+                         f"got {text!r}")
+    return names
+
+
+def remaps(namespaces: list[str], poses: list[str]) -> tuple[str, ...]:
+    """``-r`` arguments mapping the interface's names of robot k onto the lab's."""
+    out: list[str] = []
+    for k, (ns, pose) in enumerate(zip(namespaces, poses)):
+        for ours, theirs in ((T.robot_topic("odom", k), f"{ns.rstrip('/')}/odom"),
+                             (T.robot_topic("pose", k), pose)):
+            if ours != theirs:
+                out += ["-r", f"{ours}:={theirs}"]
+    return tuple(out)
+
+
 def run(args: argparse.Namespace) -> int:
-    from swarm_sim_node.arena import ArenaError, load_arena
-    from swarm_sim_node.missions import MISSIONS
+    from swarm_robot.arena import ArenaError, load_arena
+    from swarm_robot.missions import MISSIONS
 
     try:
         robots = robot_ids(args.robots)
@@ -66,17 +102,22 @@ def run(args: argparse.Namespace) -> int:
         load_arena(arena_path)
         if args.record is not None and args.record.exists():
             raise ValueError(f"--record {args.record} exists already")
-        prefix = args.namespace.rstrip("/")
+        namespaces = per_robot(args.namespace, len(robots), "--namespace")
+        poses = per_robot(args.pose_topic, len(robots), "--pose-topic")
+        aggregator = NodeSpec(AGGREGATOR.name, AGGREGATOR.module, remaps(namespaces, poses))
+        specs = [aggregator]
         params = node_parameters([AGGREGATOR.name], mission=args.mission, overrides={AGGREGATOR.name: {
             "robots": len(robots), "arena_file": str(arena_path), "mission": args.mission,
-            "pose_topic": args.pose_topic, "odom_topic": f"{prefix}/odom", "ground_color_source": "arena"}})
+            "ground_color_source": "arena", "reliable": False}})
+        if args.pose_relay:
+            specs.append(NodeSpec(RELAY.name, RELAY.module, remaps(namespaces, poses)))
+            params[RELAY.name] = {"robots": robots, "output_topic": T.POSES}
     except (ValueError, ArenaError, ConfigError) as exc:
         print(f"swarmgail real: error: {exc}", file=sys.stderr)
         return 2
-    env = apply_ros_defaults(dict(os.environ))
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    env = lab_env(dict(os.environ))
     log_dir = Path(tempfile.mkdtemp(prefix="swarmgail-real-"))
-    supervisor = Supervisor([AGGREGATOR], params_file=write_params_file(params, log_dir / "params.yaml"),
+    supervisor = Supervisor(specs, params_file=write_params_file(params, log_dir / "params.yaml"),
                             log_dir=log_dir, env=env)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -87,11 +128,12 @@ def run(args: argparse.Namespace) -> int:
     previous = install_stop_handlers(stop_request.append)
     recorder, status = None, 0
     try:
-        watcher, liveness = _watcher(robots, args)
+        watcher, liveness = _watcher(robots, namespaces, poses, args)
         executor = SingleThreadedExecutor()
         executor.add_node(watcher)
         supervisor.start()
-        print(f"swarmgail real: mission {args.mission}, robots {robots}; {describe(env)}; logs in {log_dir}", flush=True)
+        print(f"swarmgail real: mission {args.mission}, robots {robots} at {', '.join(namespaces)}; discovery "
+              f"{describe_discovery(env)}; logs in {log_dir}", flush=True)
         deadline = time.monotonic() + args.wait
         while liveness.silent(time.monotonic()) and time.monotonic() < deadline and not stop_request:
             executor.spin_once(timeout_sec=0.05)
@@ -123,23 +165,22 @@ def run(args: argparse.Namespace) -> int:
     return status
 
 
-def _watcher(robots, args):
+def _watcher(robots, namespaces, poses, args):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import LaserScan
 
-    from swarm_sim_node import topics
     from turtlebot_controller.status import Liveness
 
     liveness = Liveness(robots, KINDS, timeout=args.silent_after)
     node = Node("swarmgail_real")
-    prefix = args.namespace.rstrip("/")
     for i in robots:
-        for kind, msg_type, pattern in (("pose", PoseStamped, args.pose_topic), ("odom", Odometry, f"{prefix}/odom"),
-                                        ("scan", LaserScan, f"{prefix}/scan")):
-            node.create_subscription(msg_type, topics.robot_topic(pattern, i),
+        prefix = namespaces[i].rstrip("/")
+        for kind, msg_type, name in (("pose", PoseStamped, poses[i]), ("odom", Odometry, f"{prefix}/odom"),
+                                     ("scan", LaserScan, f"{prefix}/scan")):
+            node.create_subscription(msg_type, name,
                                      lambda m, i=i, k=kind: liveness.heard(i, k, time.monotonic()),
                                      qos_profile_sensor_data)
     return node, liveness

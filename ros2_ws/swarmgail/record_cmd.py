@@ -19,10 +19,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarm_behaviors.command_client import EXIT_NO_ANSWER
-from swarm_sim_node.workspace import ARENA_DIR
 from swarm_bags.errors import BagError
 from swarm_bags.session import Session, read_arena_file
+from swarm_behaviors.command_client import EXIT_NO_ANSWER
+from swarm_interface.workspace import ARENA_DIR
 
 DEFAULT_ROBOTS = 3
 

@@ -8,7 +8,6 @@ import sys
 import time
 
 from swarm_behaviors.command_client import EXIT_ACCEPTED, send
-
 from swarmgail.ros_env import apply_ros_defaults
 
 

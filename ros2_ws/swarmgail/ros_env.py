@@ -65,15 +65,10 @@ LOCALHOST_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
 its shared-memory segment holds 4 MiB and its port queues 4,096 messages, and reliable writers send a
 heartbeat every 0.5 s.
 
-At 100 robots about 500 messages a tick (0.1 s) reach the recorder. FastDDS's defaults, a
-512-message port and a 512 KiB segment, then overflowed whenever a receiver was descheduled for
-a moment (its port filled, or a sender reused buffers not yet read: "Buffer is being invalidated,
-segment_size may be insufficient"), and the reliable protocol resent what was lost after the next
-heartbeat: late (FastDDS's default period, 3 s: up to 4 s late) and at a price (with 0.1 s
-heartbeats the simulator's resend and event threads took 0.36 of its 0.76 cores, and the five
-processes together needed more than the machine's 2 cores). Measured with
-``benchmarks/faults_load.py`` (100 robots recorded 30 s on 2 cores, interleaved runs): see
-ros2_ws/README.md ("Networking")."""
+Sized for 100 robots (about 500 messages a tick reach the recorder): FastDDS's defaults, a
+512-message port and a 512 KiB segment, overflowed whenever a receiver was descheduled for a
+moment; the figures are in ``benchmarks/README.md`` ("Measurements behind the interface's design")
+and ros2_ws/README.md ("Networking")."""
 
 
 def localhost_profile_path() -> Path:
@@ -108,3 +103,22 @@ def describe(env: MutableMapping[str, str] | None = None) -> str:
     """``ROS_DOMAIN_ID=.. ROS_AUTOMATIC_DISCOVERY_RANGE=..`` (and the profile), as a user would export them."""
     env = os.environ if env is None else env
     return " ".join(f"{k}={env.get(k, '')}" for k in EXPORTED if k in env or k != PROFILE_VARIABLE)
+
+
+def lab_env(env: MutableMapping[str, str] | None = None) -> MutableMapping[str, str]:
+    """The environment of a session with real robots: discovery exactly as the user's environment says (ROS's
+    own defaults, domain 0 and the whole subnet, when unset), plus the localhost profile only for LOCALHOST."""
+    env = os.environ if env is None else env
+    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").upper() == "LOCALHOST" and not env.get(PROFILE_VARIABLE):
+        env[PROFILE_VARIABLE] = str(write_localhost_profile())
+    return env
+
+
+def describe_discovery(env: MutableMapping[str, str]) -> str:
+    """Which domain and discovery range a process with ``env`` uses, naming ROS's defaults where unset."""
+    domain = env.get("ROS_DOMAIN_ID") or "0 (unset: ROS's default)"
+    reach = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "SUBNET (unset: ROS's default)"
+    peers = env.get("ROS_STATIC_PEERS")
+    return (f"ROS_DOMAIN_ID={domain}, ROS_AUTOMATIC_DISCOVERY_RANGE={reach}"
+            + (f", ROS_STATIC_PEERS={peers}" if peers else "")
+            + (f", {PROFILE_VARIABLE}={env[PROFILE_VARIABLE]}" if env.get(PROFILE_VARIABLE) else ""))

@@ -27,11 +27,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from swarm_sim_node import topics
-from swarm_sim_node.workspace import ARENA_DIR, BAG_DIR, CONFIG_DIR, MISSION_DIR
+from swarm_interface import topics
+from swarm_interface.workspace import ARENA_DIR, BAG_DIR, CONFIG_DIR, MISSION_DIR
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
-from swarmgail.orchestrator import (NodeSpec, Supervisor, describe_exit, install_stop_handlers,
-                                    restore_handlers, watch)
+from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers, watch
 from swarmgail.ros_env import EXPORTED, apply_ros_defaults, describe
 
 NODES = (
@@ -67,8 +66,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def check_arguments(args: argparse.Namespace) -> tuple[str, Path, dict]:
     """The mission, the arena path and the arena's JSON object; ValueError naming the bad argument."""
-    from swarm_sim_node.missions import MISSIONS
-    from swarm_sim_node.arena import ArenaError, load_arena
+    from swarm_robot.arena import ArenaError, load_arena
+    from swarm_robot.missions import MISSIONS
 
     if not 1 <= args.robots <= 1000:
         raise ValueError(f"--robots must be in [1, 1000], got {args.robots}")

@@ -8,7 +8,7 @@ Publishes the session (see :mod:`swarm_bags.session`) once, latched, so a record
 started later knows what it records; its ``extra["orchestrator"]`` (host, pid,
 wall-clock start) tells two ``swarmgail sim`` runs in one domain apart.
 
-Two simulators in one domain show in two ways (:mod:`swarm_sim_node.domain`, the one
+Two simulators in one domain show in two ways (:mod:`swarm_interface.domain`, the one
 detection every starter uses): another orchestrator's session (:attr:`SimStatus.others`),
 and ``/clock`` stepping backwards (:attr:`SimStatus.clock`), which also catches a
 simulator started some other way.
@@ -24,12 +24,19 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float32, String
 
-from swarm_sim_node import topics
-from swarm_sim_node.domain import (DOMAIN_CHECK, ClockWatch, describe_owner, foreign_clock, is_newcomer,
-                                   process_identity, session_owner)
 from swarm_bags.recorder_node import SESSION_QOS
 from swarm_bags.session import Session
-from swarm_bags.topics import SESSION
+from swarm_interface import topics
+from swarm_interface.domain import (
+    DOMAIN_CHECK,
+    ClockWatch,
+    describe_owner,
+    foreign_clock,
+    is_newcomer,
+    process_identity,
+    session_owner,
+)
+from swarm_interface.topics import SESSION
 
 __all__ = ["DOMAIN_CHECK", "PAUSED_AFTER", "RTF_WINDOW", "SimStatus", "foreign_clock"]
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_command
 from swarm_behaviors.command_client import EXIT_REJECTED
+from swarm_behaviors.commands import BEHAVIORS, CommandError, parse_command
 from swarmgail.ros2_cli import generated_id, publish_message
 
 
@@ -46,7 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="target in metres (required for come and leave), e.g. --target -1.2,0.5")
     parser.add_argument("--max-speed", type=float, default=None, help="cap on the linear speed, m/s (0, 0.31]")
     parser.add_argument("--id", default=None, help="tag echoed in the status (default: generated)")
-    parser.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the node, per phase: discovery, then the answer (default 10)")
+    parser.add_argument("--timeout", type=float, default=10.0,
+                        help="seconds to wait for the node, per phase: discovery, then the answer (default 10)")
     parser.add_argument("--dry-run", action="store_true", help="print the message and the ros2 command; send nothing")
 
 
@@ -63,7 +64,7 @@ def build_command(args: argparse.Namespace) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from swarm_sim_node import topics
+    from swarm_interface import topics
 
     try:
         command = build_command(args)

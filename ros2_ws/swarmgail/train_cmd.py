@@ -27,8 +27,7 @@ import sys
 from gail_trainer.config import add_config_arguments, config_from_args, explicit_fields
 from gail_trainer.demonstrations import fit_to_demonstrations
 from gail_trainer.run_files import RunConflict
-
-from swarm_sim_node.workspace import REPO_ROOT
+from swarm_interface.workspace import REPO_ROOT
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from gail_trainer.lockstep_launch import lockstep_nodes
     from gail_trainer.swarm_task import default_arena_path
     from gail_trainer.train import train
-    from swarm_sim_node.domain import DomainBusy
+    from swarm_interface.domain import DomainBusy
     from swarmgail.ros_env import apply_ros_defaults
 
     try:

@@ -10,13 +10,15 @@ Modules: :mod:`.writer` (crash-safe writer), :mod:`.reader` (tolerant reader),
 :mod:`.recover` (rebuild a bag whose recorder died), :mod:`.info` (summary and
 problems), :mod:`.rollout` (the episode type, and a script re-executed in-process),
 :mod:`.trajectories` (bag -> rollouts and ``imitation`` trajectories),
-:mod:`.rollout_bag` (a rollout written as a bag), :mod:`.session`, :mod:`.topics`,
-:mod:`.metadata`; the nodes :mod:`.recorder_node` (the rclpy recorder) and
+:mod:`.rollout_bag` (a rollout written as a bag), :mod:`.session`, :mod:`.metadata`,
+:mod:`.stamps` (a bag's stamped topics judged); the recorder's pure parts :mod:`.discovery`
+(how a topic is subscribed) and :mod:`.timebase` (its clock and simulated-time stamps);
+the nodes :mod:`.recorder_node` (the rclpy recorder) and
 :mod:`.script_player_node` with :mod:`.demo_recording` (a scripted demonstration played
 through running nodes and recorded). Only the nodes import rclpy's node machinery;
 reading decodes with ``rclpy.serialization``.
 
-The package depends on the simulator, behaviours and feature packages only; the
+The package depends on the interface, robot, simulator, behaviours and feature packages only; the
 trainer and the ``swarmgail`` command line build on it.
 """
 import importlib

@@ -13,8 +13,9 @@ Timeline, in simulated time, so that the recording is the script's episode:
    behaviours node says Stop. The recorder subscribes to every topic.
 2. The simulator is paused at clock ``c``; the behaviours node is reset (Stop,
    re-seeded) and so is the aggregator, with its first tick fixed at ``t0`` (messages
-   of the old episode that arrive late are ignored). The episode starts at ``t0 = c + physics_dt`` (the spawn state: the step
-   from ``c`` holds the zero command); the session (with ``episode_start = t0`` and
+   of the old episode that arrive late are ignored). The episode starts at
+   ``t0 = c + physics_dt`` (the spawn state: the step from ``c`` holds the zero
+   command); the session (with ``episode_start = t0`` and
    the script) is handed to the recorder, whose first message it becomes.
 3. An event at script time ``t`` is sent while the simulator is paused at
    ``t0 + t - physics_dt`` and acknowledged on ``/swarm/command_status`` before it
@@ -67,14 +68,15 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from swarm_sim_node.arena import parse_arena
-    from swarm_sim_node.tap import spin_once_with_tap
-    from . import topics as T
+    from swarm_interface import topics as T
+    from swarm_interface.tap import spin_once_with_tap
+    from swarm_robot.arena import parse_arena
+
     from .info import bag_info
-    from .rollout import rollout_script
     from .recorder_node import BagRecorder, ProgressTicker, spin_recorder
-    from .session import EPISODE_START_KEY, Session
+    from .rollout import rollout_script
     from .script_player_node import ScriptPlayer
+    from .session import EPISODE_START_KEY, Session
 
     dt = float(params["swarm_sim"].get("physics_dt", 0.1))
     cp = float(params["feature_aggregator"].get("control_period", 1.0))
@@ -139,7 +141,7 @@ def record_demo(*, out: Path, mission: str, n_robots: int, seed: int, script, ar
             for event in events:  # one at a time, so the behaviours node applies them in the script's order
                 first = len(player.statuses)
                 player.send(event)
-                spin_until(lambda: len(player.statuses) > first, "waiting for /swarm/command_status")
+                spin_until(lambda first=first: len(player.statuses) > first, "waiting for /swarm/command_status")
                 status = player.statuses[first]
                 if status.get("status") != "accepted":
                     raise DemoError(f"the behaviours node rejected the {event.kind} at {event.time:g} s: "

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import topics as T
+from swarm_interface import topics as T
+
 from .reader import Bag, read_bag
 from .session import EPISODE_START_KEY
 
@@ -212,7 +213,8 @@ TRAINING_STEPS = 51
 
 def format_info(info: BagInfo) -> str:
     """Human-readable report, one topic per line."""
-    state = "closed and indexed" if info.closed and info.indexed else "closed, no index" if info.closed else "NOT closed"
+    state = ("closed and indexed" if info.closed and info.indexed else "closed, no index" if info.closed
+             else "NOT closed")
     lines = [f"bag:       {info.path}  ({info.file_name}, {format_size(info.size)}, {state}"
              f"{'' if info.has_metadata else ', no metadata.yaml'})"]
     if info.mission is not None:
@@ -221,8 +223,8 @@ def format_info(info: BagInfo) -> str:
         lines.append("mission:   unknown (no session)")
     lines.append(f"duration:  {info.duration_s:.2f} s   messages: {info.message_count}")
     if info.return_ is not None:
-        lines.append(f"return:    {info.return_:.4g}   (sum of {info.reward_count} /swarm/reward messages, one a control "
-                     f"period)")
+        lines.append(f"return:    {info.return_:.4g}   (sum of {info.reward_count} /swarm/reward messages, "
+                     f"one a control period)")
         if info.reward_count != TRAINING_STEPS:
             lines.append(f"           not comparable with a training episode's ({TRAINING_STEPS} control periods): "
                          f"`swarmgail train gail` re-executes or cuts the bag to its horizon")

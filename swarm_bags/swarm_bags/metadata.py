@@ -5,7 +5,9 @@ and ``ros2 bag play`` on a full ROS install, and ``rosbags``' readers, accept it
 QoS profiles are dicts with rosbag2's keys (history, depth, reliability, durability,
 deadline, lifespan, liveliness, liveliness_lease_duration,
 avoid_ros_namespace_conventions); in metadata.yaml they are a YAML list, in the MCAP
-channel metadata the same list serialised to a YAML string.
+channel metadata the same list serialised to a YAML string. :func:`qos_to_dict` turns a
+publisher's rclpy QoS profile into one (without importing rclpy: any object with the
+profile's attributes will do).
 """
 from __future__ import annotations
 
@@ -25,6 +27,14 @@ SESSION_KEY = "swarmgail.session"
 """custom_data key holding the session JSON."""
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 """rosbag2's spelling of an infinite QoS duration."""
+POLICY_NAMES = {
+    "history": {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"},
+    "reliability": {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available"},
+    "durability": {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available"},
+    "liveliness": {0: "system_default", 1: "automatic", 3: "manual_by_topic", 4: "unknown", 5: "best_available"},
+}
+"""rosbag2's name of each value of the rmw QoS policy enums (rclpy's ``HistoryPolicy`` etc.); others are
+"unknown"."""
 
 
 def qos_profile(*, reliability: str = "reliable", durability: str = "volatile", history: str = "keep_last",
@@ -40,6 +50,35 @@ def qos_profile(*, reliability: str = "reliable", durability: str = "volatile", 
         "liveliness": "automatic",
         "liveliness_lease_duration": dict(INFINITE),
         "avoid_ros_namespace_conventions": False,
+    }
+
+
+def qos_duration(nanoseconds: int) -> dict[str, int]:
+    """A QoS duration (ns) in rosbag2's layout; negative or at least 2**63 - 1 ns is :data:`INFINITE`."""
+    ns = int(nanoseconds)
+    return dict(INFINITE) if ns >= 2**63 - 1 or ns < 0 else {"sec": ns // 10**9, "nsec": ns % 10**9}
+
+
+def qos_to_dict(profile: Any) -> dict[str, Any]:
+    """A QoS profile as rosbag2 stores it among a topic's ``offered_qos_profiles``.
+
+    ``profile`` is an ``rclpy.qos.QoSProfile`` (e.g. a publisher's, from
+    ``get_publishers_info_by_topic``) or any object with its attributes: the policies
+    ``history``, ``reliability``, ``durability``, ``liveliness`` as ints (rmw enum values,
+    named by :data:`POLICY_NAMES`), ``depth``, the durations ``deadline``, ``lifespan`` and
+    ``liveliness_lease_duration`` with a ``nanoseconds`` attribute, and
+    ``avoid_ros_namespace_conventions``.
+    """
+    return {
+        "history": POLICY_NAMES["history"].get(int(profile.history), "unknown"),
+        "depth": int(profile.depth),
+        "reliability": POLICY_NAMES["reliability"].get(int(profile.reliability), "unknown"),
+        "durability": POLICY_NAMES["durability"].get(int(profile.durability), "unknown"),
+        "deadline": qos_duration(profile.deadline.nanoseconds),
+        "lifespan": qos_duration(profile.lifespan.nanoseconds),
+        "liveliness": POLICY_NAMES["liveliness"].get(int(profile.liveliness), "unknown"),
+        "liveliness_lease_duration": qos_duration(profile.liveliness_lease_duration.nanoseconds),
+        "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions),
     }
 
 

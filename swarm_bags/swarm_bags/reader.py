@@ -23,7 +23,8 @@ from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, ChunkIndex, Footer, Header, Message, Metadata, Schema, Statistics
 from mcap.stream_reader import breakup_chunk
 
-from . import topics as T
+from swarm_interface import topics as T
+
 from .errors import BagError
 from .metadata import SESSION_KEY, parse_qos_yaml, read_metadata
 from .session import Session
@@ -55,7 +56,8 @@ class BagMessage:
         try:
             return deserialize_message(self.data, T.message_class(self.msgtype))
         except Exception as exc:
-            raise BagError(f"message on {self.topic} at {self.time:.3f} s does not decode as {self.msgtype} ({exc})") from None
+            raise BagError(f"message on {self.topic} at {self.time:.3f} s does not decode as {self.msgtype} "
+                           f"({exc})") from None
 
 
 @dataclass
@@ -160,7 +162,8 @@ def scan_mcap(path: str | Path) -> McapScan:
         try:
             record = _parse(opcode, body)
         except Exception as exc:
-            scan.damaged.append(f"record at byte {pos} (opcode 0x{opcode:02x}) is unreadable ({exc or type(exc).__name__})")
+            scan.damaged.append(f"record at byte {pos} (opcode 0x{opcode:02x}) is unreadable "
+                                f"({exc or type(exc).__name__})")
             pos = end
             continue
         pos = end

@@ -20,9 +20,9 @@ from feature_aggregator.features import SwarmFeatures
 from feature_aggregator.rewards import MissionReward
 from swarm_behaviors.controller import SwarmBehaviors
 from swarm_behaviors.script import DemoScript
-from swarm_sim_node.arena import Arena
+from swarm_robot.arena import Arena
+from swarm_robot.robot_model import OBS_LABELS
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import OBS_LABELS
 
 BUMPER = OBS_LABELS.index("bumper")
 TIME_TOLERANCE = 1e-9
@@ -38,7 +38,7 @@ class Rollout:
 
     Attributes:
         obs: (T+1, E, N, 10 + K) float32 local observations (bumper = any contact in the period; K extras of
-            an observation set after the 10, :mod:`swarm_sim_node.observation_sets`).
+            an observation set after the 10, :mod:`swarm_robot.observation_sets`).
         features: (T+1, E, 23) float64 swarm features.
         acts: (T, E, N, 2) each robot's mean (v m/s, w rad/s) command over the period.
         rewards: (T, E) mission reward per step.

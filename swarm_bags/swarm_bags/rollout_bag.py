@@ -22,11 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena
-from swarm_sim_node.robot_model import OBS_LABELS
+from swarm_robot.arena import Arena
+from swarm_robot.robot_model import OBS_LABELS
 
 from .rollout import Rollout
-
 
 BUMPER = OBS_LABELS.index("bumper")
 _COLOR = slice(OBS_LABELS.index("ground_gray"), OBS_LABELS.index("ground_black") + 1)
@@ -41,7 +40,8 @@ def write_rollout_bag(path: str | Path, rollout: Rollout, env: int, *, arena: Ar
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Bool, Float32, Float32MultiArray, String, UInt8
 
-    from . import topics as T
+    from swarm_interface import topics as T
+
     from .metadata import SESSION_KEY
     from .session import Session
     from .writer import BagWriter
@@ -82,18 +82,18 @@ def write_rollout_bag(path: str | Path, rollout: Rollout, env: int, *, arena: Ar
             pose = stamp(PoseStamped(), now)
             pose.pose.position.x, pose.pose.position.y = float(pos[k, i, 0]), float(pos[k, i, 1])
             pose.pose.orientation.z, pose.pose.orientation.w = np.sin(yaw / 2), np.cos(yaw / 2)
-            put(T.robot_topic(i, "pose"), pose, now)
+            put(T.robot_topic("pose", i), pose, now)
             odom = stamp(Odometry(), now)
             odom.child_frame_id = T.robot_name(i)
             odom.pose.pose = pose.pose
             odom.twist.twist.linear.x = float(obs[k, i, 0])
-            put(T.robot_topic(i, "odom"), odom, now)
-            put(T.robot_topic(i, "ground_color"), UInt8(data=int(colors[k, i])), now)
-            put(T.robot_topic(i, "bumper"), Bool(data=bool(obs[k, i, BUMPER])), now)
+            put(T.robot_topic("odom", i), odom, now)
+            put(T.robot_topic("ground_color", i), UInt8(data=int(colors[k, i])), now)
+            put(T.robot_topic("bumper", i), Bool(data=bool(obs[k, i, BUMPER])), now)
             if k < n_steps:
                 twist = Twist()
                 twist.linear.x, twist.angular.z = float(rollout.acts[k, env, i, 0]), float(rollout.acts[k, env, i, 1])
-                put(T.robot_topic(i, "cmd_vel"), twist, now)
+                put(T.robot_topic("cmd_vel", i), twist, now)
         put(T.FEATURES, Float32MultiArray(data=rollout.features[k, env].astype(np.float32).tolist()), now)
         if k > 0:
             put(T.REWARD, Float32(data=float(rollout.rewards[k - 1, env])), now)

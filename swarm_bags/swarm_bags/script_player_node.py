@@ -18,8 +18,8 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from swarm_behaviors.script import ScriptEvent
-from swarm_sim_node.qos import COMMAND_QOS
-from . import topics as T
+from swarm_interface import topics as T
+from swarm_interface.qos import COMMAND_QOS
 
 
 class ScriptPlayer(Node):
@@ -40,7 +40,7 @@ class ScriptPlayer(Node):
         """cmd_vel messages of robot 0 received (the behaviours node is acting)."""
         self.create_subscription(Clock, T.CLOCK, self._on_clock, 100)
         self.create_subscription(String, T.COMMAND_STATUS, self._on_status, COMMAND_QOS)
-        self.create_subscription(T.message_class(T.TWIST), T.robot_topic(0, "cmd_vel"), self._on_cmd_vel, 10)
+        self.create_subscription(T.message_class(T.TWIST), T.robot_topic("cmd_vel", 0), self._on_cmd_vel, 10)
         self._event_pubs = {"command": self.create_publisher(String, T.COMMAND, COMMAND_QOS),
                             "beacons": self.create_publisher(String, T.BEACONS, COMMAND_QOS)}
         self.triggers = {

@@ -8,7 +8,7 @@ bag's metadata.yaml)::
      "control_period": 1.0, "physics_dt": 0.1, "seed": 7, "clock": "sim",
      "source": "demo", "duration": 51.0, "script": {...} (optional), ...}
 
-``arena`` is the arena file's JSON object as read (see swarm_sim_node.arena);
+``arena`` is the arena file's JSON object as read (see swarm_robot.arena);
 ``clock`` says which time base the bag's timestamps use ("sim": ROS time from
 /clock, the simulator's seconds since its start; "wall": Unix time); ``duration``
 is the planned length in seconds (null when open-ended); ``episode_start`` (optional)
@@ -23,7 +23,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from swarm_sim_node.arena import Arena, ArenaError, parse_arena
+from swarm_robot.arena import Arena, ArenaError, parse_arena
 
 from .errors import BagError
 

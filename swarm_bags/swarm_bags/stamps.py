@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import topics as T
-from swarm_sim_node.ros_messages import header_stamp_from_cdr
+from swarm_interface import topics as T
+from swarm_interface.ros_messages import header_stamp_from_cdr
 
 from .reader import Bag, BagMessage
 
@@ -75,7 +75,7 @@ def stamp_report(bag: Bag, *, kinds: tuple[str, ...] = STAMPED_KINDS) -> StampRe
     """
     if bag.session is None:
         raise ValueError(f"{bag.path}: no session, so the robots are unknown")
-    wanted = {T.robot_topic(i, k) for i in range(bag.session.n_robots) for k in kinds}
+    wanted = {T.robot_topic(k, i) for i in range(bag.session.n_robots) for k in kinds}
     stamps: dict[str, list[int]] = {t: [] for t in wanted}
     lags = []
     for m in bag.messages:

@@ -45,16 +45,15 @@ from imitation.data.types import TrajectoryWithRew
 from feature_aggregator.joint_obs import joint_obs
 from swarm_behaviors.commands import CommandError, parse_beacons, parse_command
 from swarm_behaviors.script import DemoScript, ScriptEvent
+from swarm_interface import topics as T
+from swarm_interface.ros_messages import quaternion_to_yaw
+from swarm_robot.robot_model import clamp_action
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import clamp_action
-from swarm_sim_node.ros_messages import quaternion_to_yaw
 
-from . import topics as T
 from .errors import BagError
 from .reader import Bag, read_bag
 from .rollout import Rollout, rollout_script
 from .session import EPISODE_START_KEY
-
 
 # ----------------------------------------------------------------- loading
 
@@ -182,8 +181,9 @@ def bag_rollout(path: str | Path | Bag, *, n_rollouts: int = 5, seed: int | None
 def rollout_to_trajectories(rollout: Rollout, *, action_map=None) -> list[TrajectoryWithRew]:
     """One trajectory per (rollout, robot), env-major (robot i of rollout e at e*N + i).
 
-    Joint obs (T+1, 34 + K) (time: step x the rollout's control period), acts (T, 2) physical (v m/s, w rad/s) or ``action_map(acts)``
-    (the trainer passes its normalisation), rewards (T,) of the robot's env.
+    Joint obs (T+1, 34 + K) (time: step x the rollout's control period), acts (T, 2) physical
+    (v m/s, w rad/s) or ``action_map(acts)`` (the trainer passes its normalisation), rewards (T,)
+    of the robot's env.
     """
     obs, features, acts, rewards = (np.asarray(a) for a in (rollout.obs, rollout.features, rollout.acts,
                                                              rollout.rewards))
@@ -257,7 +257,7 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
     cp, dt = int(round(s.control_period * 1e9)), int(round(s.physics_dt * 1e9))
     substeps = int(round(cp / dt))
     t0 = episode_start_ns(bag)
-    last_pose = min(max(m.log_time for m in bag.on(T.robot_topic(i, "pose"))) for i in range(n))
+    last_pose = min(max(m.log_time for m in bag.on(T.robot_topic("pose", i))) for i in range(n))
     end = min(t0 + int(round(_duration(bag) * 1e9)), last_pose)
     n_steps = int((end - t0) // cp)
     if n_steps < 1:
@@ -271,16 +271,18 @@ def recorded_rollout(path: str | Path | Bag, *, mission: str | None = None) -> R
     acts = np.empty((n_steps, n, 2))
     physics = grid[:-1, None] + dt * np.arange(substeps)[None, :]  # (T, S) starts of the physics steps
     for i in range(n):
-        pose = _stamped(bag, T.robot_topic(i, "pose"), grid, dt // 2,
-                        lambda m: (m.pose.position.x, m.pose.position.y, quaternion_to_yaw(m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)))
+        pose = _stamped(bag, T.robot_topic("pose", i), grid, dt // 2,
+                        lambda m: (m.pose.position.x, m.pose.position.y,
+                                   quaternion_to_yaw(m.pose.orientation.x, m.pose.orientation.y,
+                                                     m.pose.orientation.z, m.pose.orientation.w)))
         pos[:, i], theta[:, i] = pose[:, :2], pose[:, 2]
-        speed[:, i] = np.abs(_stamped(bag, T.robot_topic(i, "odom"), grid, dt // 2,
+        speed[:, i] = np.abs(_stamped(bag, T.robot_topic("odom", i), grid, dt // 2,
                                       lambda m: m.twist.twist.linear.x))
-        times, values = _logged(bag, T.robot_topic(i, "bumper"), lambda m: m.data)
+        times, values = _logged(bag, T.robot_topic("bumper", i), lambda m: m.data)
         hit = np.array(values, dtype=bool)
         windows = np.searchsorted(times, np.concatenate(([grid[0] - dt // 2], grid + dt // 2)), side="right")
         bumper[:, i] = [hit[a:b].any() for a, b in zip(windows[:-1], windows[1:])]
-        times, values = _logged(bag, T.robot_topic(i, "cmd_vel"), lambda m: getattr(m, "twist", m))
+        times, values = _logged(bag, T.robot_topic("cmd_vel", i), lambda m: getattr(m, "twist", m))
         cmds = np.array([(v.linear.x, v.angular.z) for v in values], dtype=np.float64).reshape(-1, 2)
         acts[:, i] = _held_mean(times, cmds, physics + dt // 2)
 

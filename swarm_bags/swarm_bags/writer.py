@@ -23,7 +23,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mcap.writer import CompressionType, Writer as McapWriter
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
 
 from .errors import BagError
 from .metadata import ROS_DISTRO, TopicRecord, build_metadata, dump_metadata, qos_profile, qos_yaml, write_metadata

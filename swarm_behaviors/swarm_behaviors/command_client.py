@@ -3,7 +3,7 @@
 Used by ``swarmgail teleop`` and ``swarmgail beacon`` (and any client of the interface): publish a std_msgs/String on
 ``/swarm/command`` or ``/swarm/beacons`` once a subscriber is matched, then wait for
 the matching reply on ``/swarm/command_status`` (by ``id``, which the message must carry:
-the client also reads the node's last answers, :data:`swarm_sim_node.qos.STATUS_QOS`, in
+the client also reads the node's last answers, :data:`swarm_interface.qos.STATUS_QOS`, in
 case the node answered before its writer had matched the client's reader).
 
 Exit statuses of the clients (:attr:`Reply.exit_code`): :data:`EXIT_ACCEPTED` 0,
@@ -50,8 +50,8 @@ def send(topic: str, data: str, *, kind: str, command_id: str, timeout: float = 
     from rclpy.signals import SignalHandlerOptions
     from std_msgs.msg import String
 
-    from swarm_sim_node import topics
-    from swarm_sim_node.qos import COMMAND_QOS, STATUS_QOS
+    from swarm_interface import topics
+    from swarm_interface.qos import COMMAND_QOS, STATUS_QOS
 
     replies: list[dict] = []
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_sim_node.robot_model import ARENA_HALF, V_MAX
+from swarm_robot.robot_model import ARENA_HALF, V_MAX
 
 BEHAVIORS = ("stop", "random", "come", "leave", "deploy")
 """Behaviour names; their index is the behaviour code used by the controller."""
@@ -108,7 +108,8 @@ class Command:
             return mask
         for i, r in enumerate(self.robots):
             if r >= n_robots:
-                raise CommandError(f"robots[{i}]", f"robot id {r} out of range for {n_robots} robots (0..{n_robots - 1})")
+                raise CommandError(f"robots[{i}]",
+                                   f"robot id {r} out of range for {n_robots} robots (0..{n_robots - 1})")
         mask[list(self.robots)] = True
         return mask
 
@@ -297,7 +298,7 @@ def _bounds(bounds: Sequence[float]) -> tuple[float, float, float, float]:
     b = tuple(float(v) for v in bounds)
     if len(b) != 4 or not (b[2] > b[0] and b[3] > b[1]):
         raise ValueError(f"bounds must be (xmin, ymin, xmax, ymax) with max > min, got {bounds!r}")
-    return b  # type: ignore[return-value]
+    return b
 
 
 def parse_command(data: str | bytes | dict, *, n_robots: int | None,

@@ -61,8 +61,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena
-from swarm_sim_node.robot_model import RADIUS, V_MAX, W_MAX
+from swarm_robot.arena import Arena
+from swarm_robot.robot_model import RADIUS, V_MAX, W_MAX
 
 from .commands import BEHAVIORS, TARGETED, Beacon, Command, CommandError, parse_beacon_list
 from .voronoi import voronoi_centroids
@@ -421,8 +421,9 @@ class SwarmBehaviors:
         self._stall[start | switch] = 0.0
         return moving & (self._detour != 0)
 
-    def _detour_heading(self, detour, pos, bearing) -> np.ndarray:
-        """Heading (E, N) of detouring robots: the free direction nearest ``bearing`` on their detour side.
+    def _detour_heading(self, detour, pos, bearing) -> tuple[np.ndarray, np.ndarray]:
+        """Heading (E, N) of detouring robots, the free direction nearest ``bearing`` on their detour side,
+        and (E, N) bool: no free direction (boxed in).
 
         Every other robot within DETOUR_RANGE blocks the headings within
         ``arcsin(2 RADIUS / d)`` of its direction (d the centre distance: the tangents to
@@ -476,7 +477,8 @@ class SwarmBehaviors:
         return np.where(veering, bearing - VEER_ANGLE, bearing)
 
     def _slide(self, heading, pos, touching):
-        """Heading (E, N) and speed factor (E, N) in [0, 1] of ``heading`` with the part pushing into touching robots removed.
+        """Heading (E, N) and speed factor (E, N) in [0, 1] of ``heading`` with the part pushing into touching robots
+        removed.
 
         The desired unit direction loses its component along each contact normal that
         points into the other robot (twice, for robots touching several others); a

@@ -38,7 +38,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarm_sim_node.missions import MISSIONS
+from swarm_robot.missions import MISSIONS
 
 from .commands import Beacon, Command
 from .script import DEFAULT_DURATION, DemoScript, ScriptEvent

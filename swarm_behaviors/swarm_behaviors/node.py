@@ -10,12 +10,12 @@ geometry_msgs/PoseArray instead) and bumper
 (``bumper_topic``, std_msgs/Bool, default ``/robot_{i}/bumper``); nothing else, so it
 drives real robots as it drives the simulator. Every ``1 / rate`` seconds it runs
 :meth:`SwarmBehaviors.act` on the latest poses and the bumper contacts received since
-the previous step (taken then, from a :class:`~swarm_sim_node.tap.Tap`), and publishes
+the previous step (taken then, from a :class:`~swarm_interface.tap.Tap`), and publishes
 each robot's command on ``cmd_vel_topic`` (geometry_msgs/Twist, or TwistStamped with
 ``cmd_vel_stamped``). Until every robot has reported a pose it commands everyone to stand
 still; a robot whose pose is older
 than ``pose_timeout`` seconds is commanded to stand still (with a warning). Poses are
-read from their CDR bytes (:func:`~swarm_sim_node.ros_messages.pose_stamped_of`, about
+read from their CDR bytes (:func:`~swarm_interface.ros_messages.pose_stamped_of`, about
 30 times cheaper than deserialising a PoseStamped).
 
 A robot whose ``cmd_vel`` topic has another publisher (a controller node running a
@@ -28,7 +28,7 @@ Every command and beacon set is answered on ``/swarm/command_status`` (std_msgs/
 ``{"status": "accepted" | "rejected", "kind": "command" | "beacons", "id": ...,
 "reason": "field: problem"}`` (``id`` is the command's or beacon set's, when it could be
 read). No message, however malformed, stops the node, and none that reaches it is lost:
-the three topics are reliable and keep-all (:data:`swarm_sim_node.qos.COMMAND_QOS`), and
+the three topics are reliable and keep-all (:data:`swarm_interface.qos.COMMAND_QOS`), and
 each callback handles every message queued on its topic, in arrival order, before the
 next control tick.
 
@@ -70,13 +70,13 @@ from std_srvs.srv import Trigger
 
 from swarm_behaviors.commands import Command, CommandError, parse_beacons, parse_command, request_id
 from swarm_behaviors.controller import SwarmBehaviors
-from swarm_sim_node import topics
-from swarm_sim_node.arena import Arena, ArenaError, load_arena
-from swarm_sim_node.qos import COMMAND_QOS, STATUS_QOS, publisher_events, subscription_events, take_queued
-from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
-from swarm_sim_node.ros_messages import pose_stamped_of, quaternion_to_yaw, robot_poses_of
-from swarm_sim_node.spin import run_node
-from swarm_sim_node.tap import Tap
+from swarm_interface import topics
+from swarm_interface.cdr_cache import Field, SerializedMessages, attribute_setter
+from swarm_interface.qos import COMMAND_QOS, STATUS_QOS, publisher_events, subscription_events, take_queued
+from swarm_interface.ros_messages import pose_stamped_of, quaternion_to_yaw, robot_poses_of
+from swarm_interface.spin import run_node
+from swarm_interface.tap import Tap
+from swarm_robot.arena import Arena, ArenaError, load_arena
 
 NODE_NAME = "swarm_behaviors"
 READ_ONLY = ParameterDescriptor(read_only=True)

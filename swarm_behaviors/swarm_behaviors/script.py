@@ -25,8 +25,17 @@ from pathlib import Path
 from typing import Any
 
 from .commands import (
-    DEFAULT_BOUNDS, Beacon, Command, CommandError, _check_keys, _kind, _number, beacons_to_dict, decode,
-    parse_beacon_list, parse_command,
+    DEFAULT_BOUNDS,
+    Beacon,
+    Command,
+    CommandError,
+    _check_keys,
+    _kind,
+    _number,
+    beacons_to_dict,
+    decode,
+    parse_beacon_list,
+    parse_command,
 )
 
 SCRIPT_VERSION = 1

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena, load_arena, parse_arena
-from swarm_sim_node.engine import SwarmSim
 from swarm_behaviors.controller import SwarmBehaviors
+from swarm_robot.arena import Arena, load_arena, parse_arena
+from swarm_sim_node.engine import SwarmSim
 
 REPO = Path(__file__).resolve().parents[2]
 ARENA_DIR = REPO / "ros2_ws" / "config" / "arenas"

@@ -1,15 +1,25 @@
 """The five behaviours, selection and beacon control, driven through the real simulator."""
 import numpy as np
 import pytest
-
 from behavior_testing import DT, drive, open_arena, scene, shipped_arena
+
 from swarm_behaviors.commands import Beacon, Command, CommandError
 from swarm_behaviors.controller import (
-    ARRIVE_RADIUS, COME, DEPLOY, DEPLOY_TOLERANCE, HEADING_GAIN, LEAVE, RANDOM, SLOW_RADIUS, STOP, TURN_TIME, VEER_ANGLE,
+    ARRIVE_RADIUS,
+    COME,
+    DEPLOY,
+    DEPLOY_TOLERANCE,
+    HEADING_GAIN,
+    LEAVE,
+    RANDOM,
+    SLOW_RADIUS,
+    STOP,
+    TURN_TIME,
+    VEER_ANGLE,
     SwarmBehaviors,
 )
 from swarm_behaviors.voronoi import voronoi_centroids
-from swarm_sim_node.robot_model import RADIUS, V_MAX, W_MAX
+from swarm_robot.robot_model import RADIUS, V_MAX, W_MAX
 
 ARENA = open_arena()
 

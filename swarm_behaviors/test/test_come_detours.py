@@ -5,14 +5,13 @@ as the rollouts and the nodes do.
 """
 import numpy as np
 import pytest
+from behavior_testing import ARENA_DIR, DT, drive, scene, shipped_arena
 
-from behavior_testing import DT, drive, scene, shipped_arena
 from swarm_behaviors.commands import Command
-from swarm_behaviors.controller import ARRIVE_RADIUS, CONTACT_GAP, COME, SwarmBehaviors
-from swarm_sim_node.arena import load_arena
+from swarm_behaviors.controller import ARRIVE_RADIUS, COME, CONTACT_GAP, SwarmBehaviors
+from swarm_robot.arena import load_arena
+from swarm_robot.robot_model import RADIUS
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import RADIUS
-from behavior_testing import ARENA_DIR
 
 CLUSTER_RADIUS = ARRIVE_RADIUS + 2 * RADIUS + CONTACT_GAP
 """Where a come robot blocked by a standing robot next to its target settles (m)."""

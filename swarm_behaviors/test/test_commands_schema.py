@@ -4,7 +4,14 @@ import json
 import pytest
 
 from swarm_behaviors.commands import (
-    MAX_BEACONS, MAX_MESSAGE_BYTES, Beacon, Command, CommandError, beacons_to_json, parse_beacons, parse_command,
+    MAX_BEACONS,
+    MAX_MESSAGE_BYTES,
+    Beacon,
+    Command,
+    CommandError,
+    beacons_to_json,
+    parse_beacons,
+    parse_command,
     request_id,
 )
 

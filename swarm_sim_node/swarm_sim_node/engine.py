@@ -18,7 +18,7 @@ whose proposed move penetrated anything gets its bumper latched until the next r
 Results do not depend on the batch size: env 0 of a 300-env batch is bit-identical to
 a 1-env run from the same state.
 
-With ``protection`` (a :class:`~swarm_sim_node.protection.HardwareProtection` of shape
+With ``protection`` (a :class:`~swarm_robot.protection.HardwareProtection` of shape
 (E, N)), the real robots' protection layer stands between the held command and the
 wheels: before every physics step it looks at a scan of robots and walls
 (:func:`~swarm_sim_node.scan.cast_protection_scan`) and at the previous step's contact,
@@ -30,12 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm_sim_node.batch import env_mask_array
-from swarm_sim_node.arena import Arena, spawn_ok
-from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.robot_model import (
-    BLACK, GRAY, LIDAR_RANGE, N_SECTORS, RADIUS, SECTOR_WIDTH, V_MAX, WHITE, clamp_action,
-)
+from swarm_robot.arena import Arena, spawn_ok
+from swarm_robot.batch import env_mask_array
+from swarm_robot.protection import HardwareProtection
+from swarm_robot.robot_model import BLACK, GRAY, RADIUS, V_MAX, WHITE, clamp_action
+from swarm_robot.sensors import GroundSensor, SectorLidar, pairwise_offsets
 from swarm_sim_node.scan import arena_segments, cast_protection_scan
 
 PROJECTION_ITERATIONS = 4
@@ -44,11 +43,6 @@ REVERT_ROUNDS = 3
 OVERLAP_TOLERANCE = 1e-9
 """Penetration (m) below which bodies count as touching, not overlapping."""
 TWO_PI = 2.0 * np.pi
-HIDE = np.float32(4 * LIDAR_RANGE)
-"""Added to the range of robots outside a sector so they never win its minimum."""
-CAP32 = np.float32(LIDAR_RANGE)
-LARGE_BATCH = 256
-"""From this many environments on, the lidar loops over sectors instead of broadcasting them."""
 WRAP_EVERY = 16
 """Physics steps between re-wrappings of the internal headings (|w dt| <= 0.19 rad a step)."""
 
@@ -104,18 +98,14 @@ class SwarmSim:
         self._steps = 0
         self.time = 0.0
         """Simulated time (s) since the last full reset."""
-        self._diag = (np.arange(n), np.arange(n))
         self._diag_inf = np.where(np.eye(n, dtype=bool), np.inf, 0.0)[:, :, None]
         self._lo = np.array(arena.bounds[:2]) + RADIUS
         self._hi = np.array(arena.bounds[2:]) - RADIUS
         self._walls_a = np.array([w.start for w in arena.walls], dtype=float).reshape(-1, 2)
         self._walls_ab = np.array([w.end for w in arena.walls], dtype=float).reshape(-1, 2) - self._walls_a
         self._walls_len2 = (self._walls_ab ** 2).sum(-1)
-        self._patches = arena.patch_arrays()
-        bounds = np.arange(1, N_SECTORS) * SECTOR_WIDTH  # the boundary at 0 deg needs no test
-        self._sector_cos = np.cos(bounds).reshape(-1, 1, 1, 1)
-        self._sector_sin = np.sin(bounds).reshape(-1, 1, 1, 1)
-        self._sector_ids = np.arange(N_SECTORS, dtype=np.int8).reshape(-1, 1, 1, 1)
+        self._ground = GroundSensor(arena)
+        self._sector_lidar = SectorLidar()
         self._color_ids = np.array([GRAY, WHITE, BLACK], dtype=np.uint8).reshape(-1, 1, 1)
         self.rng = np.random.default_rng(seed)
         self.reset(seed)
@@ -278,6 +268,7 @@ class SwarmSim:
     def _protect(self) -> np.ndarray:
         """The command (2,N,E) the protection layer lets through for the current state."""
         guard = self.protection
+        assert guard is not None, "_protect runs only with a protection layer"
         ranges, angle_min, inc = cast_protection_scan(self.pos, self.theta, self._segments,
                                                       half_angle=guard.front_half_angle, range_max=guard.reach)
         blocked, turn = guard.detect(ranges, angle_min, inc)
@@ -285,15 +276,7 @@ class SwarmSim:
 
     def _pairwise(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """dx, dy (N,N,E) = position of i minus position of j, and squared distance (inf on the diagonal)."""
-        dx = x[:, None] - x[None]
-        dy = y[:, None] - y[None]
-        d2 = dx * dx
-        d2 += dy * dy
-        if x.shape[1] < LARGE_BATCH:
-            d2 += self._diag_inf
-        else:
-            d2[self._diag] = np.inf
-        return dx, dy, d2
+        return pairwise_offsets(x, y, self._diag_inf)
 
     def _resolve(self, x: np.ndarray, y: np.ndarray, old: np.ndarray):
         """Project proposed positions (N,E) out of walls and each other; returns x, y, contact (N,E).
@@ -411,7 +394,7 @@ class SwarmSim:
         """Mask (N,E) of robots whose body overlaps another one."""
         if self.n_robots == 1:
             return np.zeros(x.shape, dtype=bool)
-        return (self._pairwise(x, y)[2] < (2 * RADIUS - 2 * OVERLAP_TOLERANCE) ** 2).any(0)
+        return np.asarray((self._pairwise(x, y)[2] < (2 * RADIUS - 2 * OVERLAP_TOLERANCE) ** 2).any(0))
 
     def _wall_violations(self, x: np.ndarray, y: np.ndarray, ox: np.ndarray, oy: np.ndarray) -> np.ndarray:
         """Mask (N,E) of robots at x, y that penetrate an interior wall or crossed one moving from ``ox, oy``."""
@@ -438,15 +421,7 @@ class SwarmSim:
         return self._ground_color(self._xy[0], self._xy[1]).T
 
     def _ground_color(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        p = self._patches
-        out = np.zeros(x.shape, dtype=np.uint8)  # GRAY == 0
-        if not self.arena.patches:
-            return out
-        for (cx, cy), (hx, hy), r, circle, code in zip(p["center"], p["half"], p["radius"], p["is_circle"], p["code"]):
-            dx, dy = x - cx, y - cy
-            inside = (dx * dx + dy * dy <= r * r) if circle else ((np.abs(dx) <= hx) & (np.abs(dy) <= hy))
-            out[inside] = code  # later patches paint over earlier ones
-        return out
+        return self._ground(x, y)
 
     def lidar(self) -> np.ndarray:
         """Nearest-robot distance per sector (E,N,5), metres to the other body's surface, capped at 2 m.
@@ -457,32 +432,10 @@ class SwarmSim:
         return self._lidar().transpose(2, 1, 0)
 
     def _lidar(self) -> np.ndarray:
-        """Sector readings (5, N, E) float32; the sector is found from half-plane tests, not atan2."""
-        n, e = self.n_robots, self.n_envs
-        if n == 1:
-            return np.full((N_SECTORS, 1, e), LIDAR_RANGE, dtype=np.float32)
+        """Sector readings (5, N, E) float32 (:class:`~swarm_robot.sensors.SectorLidar`)."""
         if self._pairs is None:
             self._pairs = self._pairwise(self._xy[0], self._xy[1])
-        dx, dy, d2 = self._pairs  # dx = x_i - x_j, so the bearing of j from i is that of (-dx, -dy)
-        # float32 from here: min and rounding commute, and observations are float32 anyway
-        rng = (np.sqrt(d2) - RADIUS).astype(np.float32)
-        c, s = self._cos[:, None], self._sin[:, None]
-        behind = dx * c + dy * s  # minus robot j's coordinates in robot i's frame
-        right = dy * c - dx * s
-        # past boundary k (at 72k deg) iff sin(bearing - 72k) >= 0; the loop below is the
-        # same arithmetic as the batched form, split so that large batches stay in cache
-        if e < LARGE_BATCH:
-            past = (right[None] * self._sector_cos <= behind[None] * self._sector_sin).view(np.int8)
-            sector = np.where(right <= 0, past[0] + past[1], past[2] + past[3] + 2)
-            return np.minimum((rng + (sector[None] != self._sector_ids) * HIDE).min(2), CAP32)
-        past = [(right * bc <= behind * bs).view(np.int8) for bc, bs in zip(self._sector_cos.flat, self._sector_sin.flat)]
-        upper = past[0] + past[1]
-        sector = upper + (right > 0).view(np.int8) * (past[2] + past[3] + 2 - upper)
-        out = np.empty((N_SECTORS, n, e), dtype=np.float32)
-        for k in range(N_SECTORS):
-            out[k] = (rng + (sector != k) * HIDE).min(1)
-        np.minimum(out, CAP32, out=out)
-        return out
+        return self._sector_lidar.from_pairs(*self._pairs, self._cos, self._sin)
 
     def read_bumper(self) -> np.ndarray:
         """Bumper (E,N) bool: contact since the previous reading; clears the latch."""

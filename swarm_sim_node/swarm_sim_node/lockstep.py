@@ -25,11 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena
+from swarm_robot.arena import Arena
+from swarm_robot.observation_sets import colors_of
+from swarm_robot.protection import HardwareProtection
+from swarm_robot.robot_model import OBS_DIM
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.observation_sets import colors_of
-from swarm_sim_node.robot_model import OBS_DIM
 
 OP_RESET, OP_STEP = 0, 1
 STATUS_OK, STATUS_ERROR = 0, 1
@@ -62,13 +62,13 @@ class SimState:
         return colors_of(self.obs)
 
     @staticmethod
-    def concat(states: list["SimState"]) -> "SimState":
+    def concat(states: list[SimState]) -> SimState:
         """Join the states of several simulators along the env axis."""
         if len(states) == 1:
             return states[0]
         return SimState(*(np.concatenate([getattr(s, f) for s in states]) for f in _FIELDS))
 
-    def split(self, sizes: list[int]) -> list["SimState"]:
+    def split(self, sizes: list[int]) -> list[SimState]:
         """The inverse of :meth:`concat` for shards of ``sizes`` envs."""
         cuts = np.cumsum(sizes)[:-1]
         parts = zip(*(np.split(getattr(self, f), cuts) for f in _FIELDS))

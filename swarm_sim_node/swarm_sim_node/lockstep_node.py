@@ -20,7 +20,7 @@ reason; the simulation state is unchanged and the node keeps serving.
 
 Parameters: ``envs`` (E), ``robots`` (N), ``arena_file`` ("" = the empty 4 m x 4 m
 arena), ``physics_dt`` (s), ``control_period`` (s), ``protection`` (model the real
-robots' hardware protection layer, :mod:`swarm_sim_node.protection`).
+robots' hardware protection layer, :mod:`swarm_robot.protection`).
 """
 from __future__ import annotations
 
@@ -32,9 +32,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, String
 
-from swarm_sim_node.arena import Arena, load_arena
+from swarm_interface.spin import run_node
+from swarm_robot.arena import Arena, load_arena
 from swarm_sim_node.lockstep import LockstepError, LockstepSim
-from swarm_sim_node.spin import run_node
 
 NODE_NAME = "lockstep"
 STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -2,7 +2,7 @@
 
 Run: ``python -m swarm_sim_node.node --ros-args -p robots:=3 -p arena_file:=ros2_ws/config/arenas/foraging.json``.
 
-Publishes, per robot i (names in :mod:`swarm_sim_node.topics`), at ``publish_rate`` Hz
+Publishes, per robot i (names in :mod:`swarm_interface.topics`), at ``publish_rate`` Hz
 of simulated time: ``/robot_i/odom`` (nav_msgs/Odometry: world-frame pose, twist =
 achieved forward speed and turn rate), ``/robot_i/scan`` (sensor_msgs/LaserScan of the
 other robots, :func:`swarm_sim_node.scan.cast_scan`), ``/robot_i/bumper`` (std_msgs/Bool,
@@ -12,13 +12,13 @@ poses in one ``/swarm/poses`` (geometry_msgs/PoseArray, same stamp, :data:`topic
 ``/clock`` after every physics step. Scans are cast and published only while some
 robot's scan topic has a subscriber (the lidar of 100 robots is a third of the node's
 time). Messages are published as prebuilt CDR bytes
-(:class:`~swarm_sim_node.cdr_cache.SerializedMessages`), which halves the cost of a publish. Every stamp is the simulated clock, which counts
-physics steps since the node started and never runs backwards (a reset restarts the
-episode, not the clock).
+(:class:`~swarm_interface.cdr_cache.SerializedMessages`), which halves the cost of a
+publish. Every stamp is the simulated clock, which counts physics steps since the node
+started and never runs backwards (a reset restarts the episode, not the clock).
 
 Subscribes ``/robot_i/cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
 ``cmd_vel_stamped``), taking every queued command at the start of each physics step
-(:class:`~swarm_sim_node.tap.Tap`: at 100 robots the executor's handling of 1,000 commands a
+(:class:`~swarm_interface.tap.Tap`: at 100 robots the executor's handling of 1,000 commands a
 second cost more than the physics). The engine clamps commands to the robot's limits and turns a
 non-finite one into a stop; the node logs a warning naming the robot (at most one per
 robot every ``warn_period`` wall seconds). A robot whose last command is older than
@@ -42,7 +42,7 @@ per wall second; 0 = as fast as possible; may be changed while running),
 ``scan_range_max`` (m), ``warn_period`` (s), ``scan_walls`` (the scan also sees the
 arena's bounds and walls, as a real lidar does; default false, the reference tool's
 robots-only scan) and ``protection`` (every robot behind the real robots' hardware
-protection layer, :mod:`swarm_sim_node.protection`).
+protection layer, :mod:`swarm_robot.protection`).
 """
 from __future__ import annotations
 
@@ -64,17 +64,17 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, UInt8
 from std_srvs.srv import Trigger
 
-from swarm_sim_node import topics
-from swarm_sim_node.arena import Arena, ArenaError, load_arena
-from swarm_sim_node.cdr_cache import Field, SerializedMessages, attribute_setter
+from swarm_interface import topics
+from swarm_interface.cdr_cache import Field, SerializedMessages, attribute_setter
+from swarm_interface.qos import publisher_events
+from swarm_interface.ros_messages import pose_array_cdr, seconds_to_ns, split_ns, yaw_to_quaternion
+from swarm_interface.spin import run_node
+from swarm_interface.tap import Tap
+from swarm_robot.arena import Arena, ArenaError, load_arena
+from swarm_robot.protection import HardwareProtection
+from swarm_robot.robot_model import V_MAX, W_MAX
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.qos import publisher_events
-from swarm_sim_node.robot_model import V_MAX, W_MAX
-from swarm_sim_node.ros_messages import pose_array_cdr, seconds_to_ns, split_ns, yaw_to_quaternion
 from swarm_sim_node.scan import SCAN_BEAMS, SCAN_RANGE_MAX, arena_segments, beam_angles, cast_scan, cast_walls
-from swarm_sim_node.spin import run_node
-from swarm_sim_node.tap import Tap
 from swarm_sim_node.watchdog import CommandWatchdog
 
 NODE_NAME = "swarm_sim"
@@ -224,7 +224,8 @@ class SwarmSimNode(Node):
                 ("x", "position.x"), ("y", "position.y"), ("qz", "orientation.z"), ("qw", "orientation.w"))}
         self._odom_data = SerializedMessages(odoms, {
             **stamp, **pose_fields("pose.pose"),
-            "v": Field(attribute_setter("twist.twist.linear.x"), "<f8"), "w": Field(attribute_setter("twist.twist.angular.z"), "<f8")})
+            "v": Field(attribute_setter("twist.twist.linear.x"), "<f8"),
+            "w": Field(attribute_setter("twist.twist.angular.z"), "<f8")})
         self._pose_data = SerializedMessages(poses, {**stamp, **pose_fields("pose")})
         self._scan_data = SerializedMessages(scans, {**stamp, "ranges": Field(_set_ranges, "<f4", self._beams)})
         self._bool_data = tuple(serialize_message(Bool(data=b)) for b in (False, True))

@@ -1,4 +1,4 @@
-"""A 2-D laser scan that sees the other robots, and the 5 lidar sectors rebuilt from a scan.
+"""A simulated 2-D laser scan that sees the other robots (and, by choice, the walls).
 
 :func:`cast_scan` is what the simulator node publishes on ``/robot_i/scan``: beams
 from each robot's centre, ``angle_min + k * angle_increment`` counter-clockwise from
@@ -10,9 +10,8 @@ adds them to its scan with ``scan_walls``, and :func:`cast_protection_scan` (rob
 walls, the front cone only) is what the protection layer modelled in the simulator
 looks at.
 
-:func:`sectors_from_scan` turns any ``sensor_msgs/LaserScan`` (simulated or a real
-TurtleBot 4's) into the 5 sector readings of the local observation: per sector the
-nearest valid return, capped at ``LIDAR_RANGE``. On a simulated scan it matches
+:func:`swarm_robot.sensors.sectors_from_scan` turns such a scan (or a real TurtleBot 4's)
+into the 5 sector readings of the local observation. On a simulated scan it matches
 ``SwarmSim.lidar()`` up to the beam spacing: a beam through the other robot's centre
 reads exactly its surface distance; with 360 beams the nearest beam is at most 0.5 deg
 off, which reads at most ``d (1 - cos 0.5 deg) + R (1 - cos(asin(d sin 0.5 deg / R)))``
@@ -23,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena
-from swarm_sim_node.robot_model import LIDAR_RANGE, N_SECTORS, RADIUS, SECTOR_WIDTH
+from swarm_robot.arena import Arena
+from swarm_robot.robot_model import LIDAR_RANGE, RADIUS
 
 TWO_PI = 2.0 * np.pi
 SCAN_BEAMS = 360
@@ -151,7 +150,8 @@ def cast_walls(
 
 
 def cast_protection_scan(positions: np.ndarray, headings: np.ndarray, segments: np.ndarray, *,
-                         half_angle: float, range_max: float, beams: int = SCAN_BEAMS) -> tuple[np.ndarray, float, float]:
+                         half_angle: float, range_max: float,
+                         beams: int = SCAN_BEAMS) -> tuple[np.ndarray, float, float]:
     """What the protection layer sees in the simulator: the beams (of a ``beams``-beam full-circle
     scan) within ``half_angle`` of the heading, at robots and walls, up to ``range_max``.
 
@@ -164,55 +164,3 @@ def cast_protection_scan(positions: np.ndarray, headings: np.ndarray, segments: 
     walls = cast_walls(positions, headings, segments, beams=2 * k + 1, angle_min=-k * inc, angle_increment=inc,
                        range_max=range_max)
     return np.minimum(cone, walls), -k * inc, inc
-
-
-def sectors_from_scan(
-    ranges: np.ndarray,
-    angle_min: float,
-    angle_increment: float,
-    range_max: float,
-    *,
-    range_min: float = 0.0,
-) -> np.ndarray:
-    """The 5 lidar sector readings (..., 5) float32 (m) from scan ranges (..., beams).
-
-    Beam k is at ``angle_min + k * angle_increment`` rad counter-clockwise from the
-    heading; sector s holds bearings in ``[s, s + 1) * 72 deg`` (front-left, left,
-    back, right, front-right). A return counts if it is finite and in
-    ``(range_min, range_max]``; NaN, inf, 0 and out-of-range readings mean "nothing
-    seen".
-
-    Each sector reads the nearest *object* whose bearing lies in it, capped at
-    ``LIDAR_RANGE`` (2 m, also the reading of a sector with no object). An object's
-    bearing is that of its nearest beam, found as a local minimum of the range
-    profile (a return no farther than the previous beam and nearer than the next;
-    the profile wraps around when the scan covers the full circle). For a round
-    robot body the nearest beam is the one closest to its centre, so this is the
-    observation of the simulator (``SwarmSim.lidar()``: nearest robot per sector by
-    the bearing of its centre), not merely the nearest return per sector: a robot
-    straddling a sector boundary counts once, in its centre's sector. Pure; the same
-    function serves the simulator's scan and a real robot's.
-    """
-    r = np.asarray(ranges, dtype=np.float32)
-    if r.ndim < 1 or r.shape[-1] < 1:
-        raise ValueError(f"ranges must be shaped (..., beams) with beams >= 1, got {r.shape}")
-    if not (np.isfinite(angle_min) and np.isfinite(angle_increment) and angle_increment != 0):
-        raise ValueError(f"angle_min and angle_increment must be finite and the increment non-zero, "
-                         f"got {angle_min}, {angle_increment}")
-    beams = r.shape[-1]
-    bearing = angle_min + angle_increment * np.arange(beams)
-    bearing -= TWO_PI * np.floor(bearing / TWO_PI)
-    sector = np.minimum((bearing / SECTOR_WIDTH + 1e-9).astype(np.int64), N_SECTORS - 1)
-    with np.errstate(invalid="ignore"):
-        valid = np.isfinite(r) & (r > range_min) & (r <= range_max)
-    r = np.where(valid, r, np.float32(np.inf))
-    full_circle = abs(abs(angle_increment) * beams - TWO_PI) < abs(angle_increment) / 2
-    pad = np.full_like(r[..., :1], np.inf)
-    prev = np.concatenate((r[..., -1:] if full_circle else pad, r[..., :-1]), axis=-1)
-    nxt = np.concatenate((r[..., 1:], r[..., :1] if full_circle else pad), axis=-1)
-    r = np.where((r <= prev) & (r < nxt), r, np.float32(np.inf))
-    out = np.empty(r.shape[:-1] + (N_SECTORS,), dtype=np.float32)
-    for s in range(N_SECTORS):
-        cols = sector == s
-        out[..., s] = r[..., cols].min(axis=-1) if cols.any() else np.inf
-    return np.minimum(out, np.float32(LIDAR_RANGE))

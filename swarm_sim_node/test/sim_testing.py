@@ -5,8 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena, load_arena, parse_arena
-from swarm_sim_node.robot_model import RADIUS
+from swarm_robot.arena import Arena, load_arena, parse_arena
+from swarm_robot.robot_model import RADIUS
 
 ARENA_DIR = Path(__file__).resolve().parents[2] / "ros2_ws" / "config" / "arenas"
 MISSION_ARENAS = ("standing_still", "full_speed", "controlled_speed", "aggregation", "dispersion", "foraging")
@@ -54,7 +54,8 @@ def crosses(p: np.ndarray, q: np.ndarray, start, end) -> np.ndarray:
 
 
 def ring_scene(n_robots: int, center, neighbours: dict[int, tuple[float, float]], far: np.ndarray) -> np.ndarray:
-    """Positions (N, 2): robot 0 at ``center``, robot j at (angle rad, centre distance m) from it, the rest at ``far``."""
+    """Positions (N, 2): robot 0 at ``center``, robot j at (angle rad, centre distance m) from it, the rest at
+    ``far``."""
     pos = np.zeros((n_robots, 2))
     rest = [i for i in range(1, n_robots) if i not in neighbours]
     pos[rest] = far[: len(rest)]

@@ -11,7 +11,7 @@ pytestmark = pytest.mark.ros
 NODE = textwrap.dedent("""
     import sys, time
     from rclpy.node import Node
-    from swarm_sim_node.spin import run_node
+    from swarm_interface.spin import run_node
 
     class Stuck(Node):
         def __init__(self, name):

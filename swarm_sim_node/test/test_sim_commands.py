@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from sim_testing import open_arena
+
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW, V_MAX, W_MAX, clamp_action
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, V_MAX, W_MAX, clamp_action
 
 NAN, INF = np.nan, np.inf
 

@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from sim_testing import open_arena, shipped_arena
-from swarm_sim_node.engine import LARGE_BATCH, SwarmSim
-from swarm_sim_node.robot_model import RADIUS, V_MAX, W_MAX
+
+from swarm_robot.robot_model import RADIUS, V_MAX, W_MAX
+from swarm_robot.sensors import LARGE_BATCH
+from swarm_sim_node.engine import SwarmSim
 
 
 def trajectory(sim: SwarmSim, *, steps: int, seed: int) -> list[np.ndarray]:

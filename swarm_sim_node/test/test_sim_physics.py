@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from sim_testing import crosses, min_pair_distance, open_arena, shipped_arena, wall_distance
+
+from swarm_robot.robot_model import RADIUS, V_MAX, W_MAX
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import RADIUS, V_MAX, W_MAX
 
 
 def random_commands(rng: np.random.Generator, sim: SwarmSim) -> np.ndarray:

@@ -1,10 +1,10 @@
 """The hardware protection layer modelled in the simulator core."""
 import numpy as np
 
-from swarm_sim_node.arena import Arena
+from swarm_robot.arena import Arena
+from swarm_robot.protection import HardwareProtection
+from swarm_robot.robot_model import RADIUS, V_MAX
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.robot_model import RADIUS, V_MAX
 from swarm_sim_node.scan import arena_segments, cast_protection_scan, cast_walls
 
 ARENA = Arena(mission="full_speed", name="empty")

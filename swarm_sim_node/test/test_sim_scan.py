@@ -2,10 +2,11 @@
 import numpy as np
 import pytest
 
-from swarm_sim_node.arena import Arena, Shape
+from swarm_robot.arena import Arena, Shape
+from swarm_robot.robot_model import LIDAR_RANGE, RADIUS, SECTOR_WIDTH
+from swarm_robot.sensors import sectors_from_scan
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import LIDAR_RANGE, RADIUS, SECTOR_WIDTH
-from swarm_sim_node.scan import SCAN_RANGE_MAX, cast_scan, sectors_from_scan
+from swarm_sim_node.scan import SCAN_RANGE_MAX, cast_scan
 
 WIDE = Arena(mission="standing_still", spawn_zones=(Shape("rectangle", (0.0, 0.0), size=(4.0, 4.0)),))
 INC = 2 * np.pi / 360

@@ -3,12 +3,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from sim_testing import open_arena
-from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import (
-    BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, OBS_LABELS, RADIUS, SECTOR_NAMES, SECTOR_WIDTH, V_MAX, WHITE,
+
+from swarm_robot.robot_model import (
+    BLACK,
+    GRAY,
+    LIDAR_RANGE,
+    N_SECTORS,
+    OBS_DIM,
+    OBS_LABELS,
+    RADIUS,
+    SECTOR_NAMES,
+    SECTOR_WIDTH,
+    V_MAX,
+    WHITE,
 )
+from swarm_sim_node.engine import SwarmSim
 
 DEG = np.pi / 180
 # the engine tests sector boundaries against these directions; a robot placed exactly on

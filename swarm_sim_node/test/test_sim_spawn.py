@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from sim_testing import ARENA_DIR, min_pair_distance, open_arena, shipped_arena, wall_distance
-from swarm_sim_node.arena import SPAWN_SPACING, ArenaError, load_arena, parse_arena
+
+from swarm_robot.arena import SPAWN_SPACING, ArenaError, load_arena, parse_arena
+from swarm_robot.robot_model import RADIUS
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.robot_model import RADIUS
 
 TWO_ZONES = dict(
     walls=[{"start": [-1.0, -2.0], "end": [-1.0, 0.5]}],

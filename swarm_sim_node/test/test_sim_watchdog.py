@@ -4,7 +4,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from swarm_sim_node.arena import Arena
+from swarm_robot.arena import Arena
 from swarm_sim_node.engine import SwarmSim
 from swarm_sim_node.watchdog import CommandWatchdog
 

@@ -17,7 +17,7 @@ ns              what                                                          id
 =============== ============================================================ ======
 
 Each array starts with a DELETEALL, so removed walls or beacons vanish. Colours by
-behaviour are :data:`BEHAVIOR_COLORS` (the page uses the same table).
+behaviour are :data:`swarm_ui.page.BEHAVIOR_COLORS` (the page is sent the same table).
 """
 from __future__ import annotations
 
@@ -29,18 +29,14 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_behaviors.commands import BEHAVIORS
-from swarm_sim_node.arena import Arena
-from swarm_sim_node.robot_model import RADIUS
-from swarm_sim_node.ros_messages import split_ns, yaw_to_quaternion
-from swarm_sim_node.topics import WORLD_FRAME
-
+from swarm_interface.ros_messages import split_ns, yaw_to_quaternion
+from swarm_interface.topics import WORLD_FRAME
+from swarm_robot.arena import Arena
+from swarm_robot.robot_model import RADIUS
+from swarm_ui.page import BEHAVIOR_COLORS, PATCH_COLORS
 from swarm_ui.scene import SceneState
 
 MARKER_TOPIC = "/swarm/markers"
-BEHAVIOR_COLORS = {"stop": "#d62728", "random": "#1f77b4", "come": "#2ca02c", "leave": "#ff7f0e",
-                   "deploy": "#9467bd", "unknown": "#7f7f7f"}
-"""Colour (hex RGB) of each behaviour, for robots and beacons."""
-PATCH_COLORS = {"white": "#f4f4f4", "black": "#222222"}
 
 
 def rgba(hex_color: str, alpha: float = 1.0) -> ColorRGBA:

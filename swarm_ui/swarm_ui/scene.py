@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from swarm_behaviors.commands import BEHAVIORS
 from feature_aggregator.features import FEATURE_LABELS
+from swarm_behaviors.commands import BEHAVIORS
 
 TRAIL_LENGTH = 20
 """Positions kept per robot for its trail."""

@@ -24,6 +24,10 @@ from typing import Any
 from aiohttp import WSMsgType, web
 
 STATIC_DIR = Path(__file__).resolve().parent / "static"
+CONTENT_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css", ".png": "image/png",
+                 ".svg": "image/svg+xml", ".json": "application/json"}
+"""The content type of each kind of static file, set explicitly: a browser refuses an ES module served
+under any type but JavaScript, and the platform's own table (``mimetypes``) differs between systems."""
 SEND_TIMEOUT = 1.0
 """Seconds a page may take to accept one scene before it is dropped from that round."""
 
@@ -89,7 +93,7 @@ class UiServer:
         app = web.Application()
         app.router.add_get("/", self._index)
         app.router.add_get("/ws", self._websocket)
-        app.router.add_static("/static/", self._static)
+        app.router.add_get("/static/{name}", self._static_file)
         self._runner = web.AppRunner(app, access_log=None, handle_signals=False)
         await self._runner.setup()
         await web.TCPSite(self._runner, host, port).start()
@@ -110,7 +114,22 @@ class UiServer:
     # ------------------------------------------------------------ handlers
 
     async def _index(self, request: web.Request) -> web.FileResponse:
-        return web.FileResponse(self._static / "index.html", headers={"Cache-Control": "no-cache"})
+        return self._file(self._static / "index.html")
+
+    async def _static_file(self, request: web.Request) -> web.FileResponse:
+        """A file of the static directory itself (no subdirectories, nothing outside it)."""
+        path = self._static / request.match_info["name"]
+        if path.suffix not in CONTENT_TYPES or path.resolve().parent != self._static.resolve() or not path.is_file():
+            raise web.HTTPNotFound()
+        return self._file(path)
+
+    @staticmethod
+    def _file(path: Path) -> web.FileResponse:
+        """``path`` with its content type; revalidated on every load, so a page never runs stale modules."""
+        kind = CONTENT_TYPES[path.suffix]
+        if kind.startswith("text/") or kind == "application/json":
+            kind += "; charset=utf-8"
+        return web.FileResponse(path, headers={"Content-Type": kind, "Cache-Control": "no-cache"})
 
     async def _websocket(self, request: web.Request) -> web.WebSocketResponse:
         ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=1 << 20)
@@ -153,7 +172,7 @@ class UiServer:
         async def one(ws: web.WebSocketResponse) -> None:
             try:
                 await asyncio.wait_for(ws.send_str(text), SEND_TIMEOUT)
-            except (ConnectionError, asyncio.TimeoutError, RuntimeError):
+            except (TimeoutError, ConnectionError, RuntimeError):
                 pass
         await asyncio.gather(*(one(ws) for _, ws in targets))
 

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from swarm_sim_node.arena import load_arena
+from swarm_robot.arena import load_arena
 from swarm_ui.actions import ActionError, bag_path, check_arena, rate_factor, seed, write_arena
 
 ARENA = {"version": 1, "mission": "foraging", "name": "t",

@@ -1,8 +1,8 @@
 """The MarkerArray of the scene: arena, beacons and robots in the world frame."""
 from visualization_msgs.msg import Marker
 
-from swarm_sim_node.arena import load_arena
-from swarm_sim_node.workspace import ARENA_DIR
+from swarm_interface.workspace import ARENA_DIR
+from swarm_robot.arena import load_arena
 from swarm_ui.markers import scene_markers
 from swarm_ui.scene import SceneState
 

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from swarm_sim_node.spin import EXIT_BAD_CONFIG
+from swarm_interface.spin import EXIT_BAD_CONFIG
 
 pytestmark = pytest.mark.ros
 

@@ -1,13 +1,15 @@
-"""The web server on its own: the page, one WebSocket with hello, pushed scenes and actions, a taken port."""
+"""The web server on its own: the page and its modules, one WebSocket with hello, pushed scenes and actions,
+a taken port."""
 import asyncio
 import json
-import threading
+import re
+import urllib.error
 import urllib.request
 
 import pytest
 from aiohttp import ClientSession
 
-from swarm_ui.server import UiServer
+from swarm_ui.server import STATIC_DIR, UiServer
 
 
 @pytest.fixture
@@ -24,13 +26,35 @@ def server():
     srv.close()
 
 
-def test_the_page_and_its_files_are_served(server):
-    assert urllib.request.urlopen(server.url).read().startswith(b"<!DOCTYPE html>")
-    assert b"function connect" in urllib.request.urlopen(server.url + "static/app.js").read()
+def get(url: str) -> tuple[str, str]:
+    """The content type and the text at ``url``."""
+    with urllib.request.urlopen(url) as response:
+        return response.headers.get_content_type(), response.read().decode()
+
+
+def test_the_page_and_its_modules_are_served_with_their_types(server):
+    kind, page = get(server.url)
+    assert kind == "text/html" and page.startswith("<!DOCTYPE html>")
+    assert '<script type="module" src="/static/main.js"></script>' in page
+    modules = {path.name: path.read_text() for path in STATIC_DIR.glob("*.js")}
+    assert "main.js" in modules and "app.js" not in modules
+    for name, text in modules.items():
+        assert get(server.url + "static/" + name) == ("text/javascript", text), name  # modules need a JS type
+        imported = set(re.findall(r'^import .* from "\./([\w.]+)";$', text, flags=re.M))
+        assert imported <= set(modules), (name, imported)
+    assert get(server.url + "static/style.css")[0] == "text/css"
+
+
+@pytest.mark.parametrize("path", ["static/missing.js", "static/..%2Fserver.py", "static/%2E%2E", "static/",
+                                  "static/test/x.js", "static/../server.py"])
+def test_nothing_but_the_static_files_is_served(server, path):
+    with pytest.raises(urllib.error.HTTPError) as info:
+        urllib.request.urlopen(server.url + path)
+    assert info.value.code == 404
 
 
 def test_a_page_gets_hello_then_scenes_and_its_actions_reach_the_node(server):
-    received, done = [], threading.Event()
+    received = []
 
     async def page():
         async with ClientSession() as session, session.ws_connect(server.url + "ws") as ws:

@@ -2,11 +2,12 @@
 import numpy as np
 import pytest
 
-from swarm_sim_node.arena import Arena, Patch
+from swarm_robot.arena import Arena, Patch
+from swarm_robot.protection import HardwareProtection
+from swarm_robot.robot_model import V_MAX, W_MAX
+from swarm_robot.sensors import sectors_from_scan
 from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.robot_model import V_MAX, W_MAX
-from swarm_sim_node.scan import arena_segments, beam_angles, cast_scan, cast_walls, sectors_from_scan
+from swarm_sim_node.scan import arena_segments, beam_angles, cast_scan, cast_walls
 from turtlebot_controller.core import ControllerCore
 from turtlebot_controller.observation import PoseLidar
 

@@ -1,9 +1,9 @@
 """The controller's pure parts: the hardware protection layer, the observation builder, the hazard conversion."""
 import numpy as np
 
-from swarm_sim_node.arena import Arena, Patch
-from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.robot_model import LIDAR_RANGE, RADIUS, W_MAX
+from swarm_robot.arena import Arena, Patch
+from swarm_robot.protection import HardwareProtection
+from swarm_robot.robot_model import LIDAR_RANGE, RADIUS, W_MAX
 from turtlebot_controller.hazards import BUMP, bumped
 from turtlebot_controller.observation import LocalObservation
 
@@ -94,7 +94,8 @@ def test_observation_from_topics_and_virtual_ground_sensor():
     obs.hit()
     first = obs.read()
     assert first[0] == np.float32(0.2)
-    np.testing.assert_allclose(first[1:6], [1.0 - RADIUS, LIDAR_RANGE, LIDAR_RANGE, LIDAR_RANGE, LIDAR_RANGE], atol=1e-6)
+    np.testing.assert_allclose(first[1:6], [1.0 - RADIUS, LIDAR_RANGE, LIDAR_RANGE, LIDAR_RANGE, LIDAR_RANGE],
+                               atol=1e-6)
     np.testing.assert_array_equal(first[6:9], [0, 0, 1])  # black
     assert first[9] == 1.0
     assert obs.read()[9] == 0.0  # the bumper latch clears on read

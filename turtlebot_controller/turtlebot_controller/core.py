@@ -9,10 +9,14 @@ motion-capture poses of the swarm, ground colour, bumper), each stamped with the
   older than ``input_timeout`` (``Decision.missing`` names them), or
 * runs the policy on its observation (the 10 values, then the extras of its
   observation set), passes the command through the
-  hardware protection layer (:class:`swarm_sim_node.protection.HardwareProtection`,
+  hardware protection layer (:class:`swarm_robot.protection.HardwareProtection`,
   the one the simulator models) and sends it, unless it is non-finite (then a stop,
   ``Decision.problem`` says why); a command outside the robot's limits is clamped to
   them (and ``problem`` says so).
+
+A pose refreshes its robot only when :class:`~turtlebot_controller.mocap.PoseCheck` trusts it
+(finite, not all zeros, in metres, not frozen); ``Decision.warnings`` names the inputs that
+arrive but are not trusted.
 
 Inputs needed: ``odom`` always; ``scan`` with ``lidar_source="scan"`` or protection;
 with ``lidar_source="poses"`` the pose of every robot in ``robots``; the own pose
@@ -26,9 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena
-from swarm_sim_node.protection import HardwareProtection
-from swarm_sim_node.robot_model import ACTION_HIGH, ACTION_LOW, clamp_action
+from swarm_robot.arena import Arena
+from swarm_robot.protection import HardwareProtection
+from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW, clamp_action
+from turtlebot_controller.mocap import FREEZE_TIMEOUT, PoseCheck, Verdict
 from turtlebot_controller.observation import LocalObservation, PoseLidar
 
 LIDAR_SOURCES = ("poses", "scan")
@@ -51,6 +56,8 @@ class Decision:
     """The observation (10 + K,) the policy acted on (None when stopped for missing inputs)."""
     newest_age: float | None = None
     """Seconds from the newest input's stamp (the data's time, not its arrival) to this step."""
+    warnings: tuple[str, ...] = ()
+    """Inputs that arrive but are not trusted (an occluded, frozen or mis-scaled pose), latest reason each."""
 
     @property
     def driving(self) -> bool:
@@ -70,12 +77,15 @@ class ControllerCore:
         protection: the hardware protection layer (shape ()), or None.
         input_timeout: seconds after which an input counts as stale.
         scan_yaw: yaw (rad) of the laser frame in the robot's base frame (added to the beam angles).
+        pose_freeze_timeout: seconds after which an unchanged pose counts as frozen (0: never, for the
+            simulator's exact poses); see :class:`~turtlebot_controller.mocap.PoseCheck`.
     """
 
     def __init__(self, *, policy: Callable[[np.ndarray], np.ndarray], robots: Sequence[int], robot: int,
                  observation: str = "paper",
                  lidar_source: str = "poses", arena: Arena | None = None,
-                 protection: HardwareProtection | None = None, input_timeout: float = 0.5, scan_yaw: float = 0.0):
+                 protection: HardwareProtection | None = None, input_timeout: float = 0.5, scan_yaw: float = 0.0,
+                 pose_freeze_timeout: float = FREEZE_TIMEOUT):
         robots = [int(r) for r in robots]
         if robot not in robots:
             raise ValueError(f"robots: must include the controlled robot {robot}, got {robots}")
@@ -106,6 +116,8 @@ class ControllerCore:
         self._stamp: dict[str, int] = {}
         """Data stamp (ns) of the latest message of each input, as its header says."""
         self._blocked, self._turn = False, 1.0
+        self._pose_checks = {r: PoseCheck(f"pose of robot {r}", freeze_timeout=pose_freeze_timeout) for r in robots}
+        self._warnings: dict[int, str] = {}
 
     # -------------------------------------------------------------- inputs
 
@@ -151,10 +163,18 @@ class ControllerCore:
             self._blocked, self._turn = bool(blocked), float(turn)
         self._arrived("scan", now_ns, stamp_ns)
 
-    def on_pose(self, robot: int, x: float, y: float, yaw: float, now_ns: int, stamp_ns: int | None = None) -> None:
-        """World pose (m, m, rad) of robot ``robot`` (ignored if non-finite or not in the swarm)."""
-        if robot not in self.robots or not np.isfinite((x, y, yaw)).all():
-            return
+    def on_pose(self, robot: int, x: float, y: float, yaw: float, now_ns: int, stamp_ns: int | None = None, *,
+                z: float = 0.0, quaternion_norm: float = 1.0) -> Verdict:
+        """World pose (m, m, rad; height ``z`` m; the received quaternion's norm) of robot ``robot``; used only
+        if trusted (the returned verdict). Robots not in the swarm are ignored."""
+        if robot not in self.robots:
+            return Verdict(False)
+        verdict = self._pose_checks[robot].check(x, y, z, yaw, now_ns, quaternion_norm)
+        if not verdict.fresh:
+            if verdict.problem:
+                self._warnings[robot] = verdict.problem
+            return verdict
+        self._warnings.pop(robot, None)
         k = self.robots.index(robot)
         self._pos[k] = x, y
         self._theta[k] = yaw
@@ -162,6 +182,7 @@ class ControllerCore:
         self._stamp[f"pose of robot {robot}"] = now_ns if stamp_ns is None else stamp_ns
         if k == self._me:
             self.obs.set_pose(x, y, yaw)
+        return verdict
 
     def on_color(self, code: int, now_ns: int) -> None:
         self.obs.set_color(code)
@@ -188,7 +209,7 @@ class ControllerCore:
         if missing:
             if self.protection is not None:
                 self.protection.reset()
-            return Decision(cmd=np.zeros(2), missing=missing)
+            return Decision(cmd=np.zeros(2), missing=missing, warnings=self.warnings)
         if self.pose_lidar is not None:
             self.obs.set_sectors(self.pose_lidar.sectors(self._pos, self._theta)[self._me])
         bumped = self.obs.bumper
@@ -197,7 +218,7 @@ class ControllerCore:
         problem = None
         if raw.shape != (2,) or not np.isfinite(raw).all():
             problem = f"policy output {raw.tolist()} is not a finite (v, w): robot stopped"
-            return Decision(cmd=np.zeros(2), problem=problem, obs=obs)
+            return Decision(cmd=np.zeros(2), problem=problem, obs=obs, warnings=self.warnings)
         cmd = clamp_action(raw)
         if not np.array_equal(cmd, raw):
             problem = (f"policy output (v={raw[0]:g}, w={raw[1]:g}) outside v in [{ACTION_LOW[0]}, {ACTION_HIGH[0]}] "
@@ -208,4 +229,9 @@ class ControllerCore:
             protecting = bool(self.protection.active)
         newest = max(self._stamp[name] for name in self.needed if name in self._stamp)
         return Decision(cmd=clamp_action(cmd), protecting=protecting, problem=problem, obs=obs,
-                        newest_age=(now_ns - newest) / NS)
+                        newest_age=(now_ns - newest) / NS, warnings=self.warnings)
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """Why the untrusted inputs are not used (see :attr:`Decision.warnings`)."""
+        return tuple(self._warnings[r] for r in sorted(self._warnings))

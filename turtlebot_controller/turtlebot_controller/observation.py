@@ -7,29 +7,25 @@ real robot also sees walls, people and cables); the ground colour from the
 ``ground_color`` topic or, on a real robot without ground sensors, a virtual sensor
 (the arena's patches under the pose); and the bumper latched since the last
 observation. A beyond-paper observation set appends its extras
-(:class:`swarm_sim_node.observation_sets.LocalExtras`: the heading of the pose, the
+(:class:`swarm_robot.observation_sets.LocalExtras`: the heading of the pose, the
 last coloured patch) to the 10 values.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from swarm_sim_node.arena import Arena, Shape
-from swarm_sim_node.engine import SwarmSim
-from swarm_sim_node.observation_sets import LocalExtras
-from swarm_sim_node.robot_model import BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, WHITE
-from swarm_sim_node.scan import sectors_from_scan
+from swarm_robot.arena import Arena
+from swarm_robot.observation_sets import LocalExtras
+from swarm_robot.robot_model import BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, WHITE
+from swarm_robot.sensors import GroundSensor, SectorLidar, sectors_from_scan
 
-
-MOCAP_ARENA = Arena(mission="standing_still", name="mocap",
-                    spawn_zones=(Shape("rectangle", (0.0, 0.0), size=(3.6, 3.6)),))
-"""The frame of :class:`PoseLidar`'s simulator: only its spawn capacity (about 100 robots) matters."""
 FAR = 1.0e4
 """Distance (m) at which robots without a pose are parked, beyond every sector."""
 
 
 class PoseLidar:
-    """The lidar sectors of robots from their world poses: :meth:`SwarmSim.lidar` on those poses.
+    """The lidar sectors of robots from their world poses: the simulator's lidar
+    (:class:`~swarm_robot.sensors.SectorLidar`) on those poses.
 
     Args:
         n_robots: robots in the swarm (the focal robot included).
@@ -37,7 +33,7 @@ class PoseLidar:
 
     def __init__(self, *, n_robots: int):
         self.n_robots = int(n_robots)
-        self._sim = SwarmSim(MOCAP_ARENA, n_envs=1, n_robots=self.n_robots)
+        self._lidar = SectorLidar()
         self._parked = np.stack((FAR * (1.0 + np.arange(self.n_robots)), np.full(self.n_robots, FAR)), axis=-1)
 
     def sectors(self, pos: np.ndarray, theta: np.ndarray, known: np.ndarray | None = None) -> np.ndarray:
@@ -47,8 +43,7 @@ class PoseLidar:
         if known is not None:
             pos = np.where(np.asarray(known)[:, None], pos, self._parked)
             theta = np.where(known, theta, 0.0)
-        self._sim.set_state(pos[None], theta[None])
-        return self._sim.lidar()[0]
+        return self._lidar.of_poses(pos, theta)
 
 
 class LocalObservation:
@@ -56,11 +51,11 @@ class LocalObservation:
 
     Args:
         arena: when given, the ground colour is looked up from the pose (virtual sensor).
-        observation: the observation set (:mod:`swarm_sim_node.observation_sets`); its heading is the pose's yaw.
+        observation: the observation set (:mod:`swarm_robot.observation_sets`); its heading is the pose's yaw.
     """
 
     def __init__(self, *, arena: Arena | None = None, observation: str = "paper"):
-        self._ground = SwarmSim(arena, n_envs=1, n_robots=1) if arena is not None else None
+        self._ground = GroundSensor(arena) if arena is not None else None
         self.speed = 0.0
         self.sectors = np.full(N_SECTORS, LIDAR_RANGE, dtype=np.float32)
         self.color = GRAY
@@ -90,7 +85,7 @@ class LocalObservation:
             return
         self.pose = (x, y, yaw)
         if self._ground is not None:
-            self.color = int(self._ground.ground_color(np.array([[x, y]]))[0])
+            self.color = int(self._ground(np.float64(x), np.float64(y)))
 
     def set_color(self, code: int) -> None:
         self.color = int(code) if int(code) in (GRAY, WHITE, BLACK) else GRAY

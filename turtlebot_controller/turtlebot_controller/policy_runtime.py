@@ -9,7 +9,7 @@ An exported policy is two files with the same stem:
 ``<stem>.json``
     the layout: ``format`` = ``"swarmgail-policy"``, ``version``, ``obs_labels``
     (the local observation values the policy reads, in order: the 10 of the paper, then
-    the extras of its observation set, :mod:`swarm_sim_node.observation_sets`), ``action_labels``
+    the extras of its observation set, :mod:`swarm_robot.observation_sets`), ``action_labels``
     (``["v", "w"]``), ``activation`` (``"tanh"`` or ``"relu"``), ``action_low`` /
     ``action_high`` (physical limits), and free-form ``metadata`` (mission, run,
     snapshot, ...).
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_sim_node.observation_sets import observation_of_labels
+from swarm_robot.observation_sets import observation_of_labels
 
 FORMAT = "swarmgail-policy"
 VERSION = 1
@@ -66,7 +66,8 @@ class MlpPolicy:
         n_in = len(self.obs_labels)
         for k, (w, b) in enumerate(zip(self.weights, self.biases)):
             if w.ndim != 2 or b.shape != (w.shape[0],) or w.shape[1] != n_in:
-                raise PolicyFormatError(f"layer {k}: weight {w.shape} and bias {b.shape} do not chain from {n_in} inputs")
+                raise PolicyFormatError(f"layer {k}: weight {w.shape} and bias {b.shape} do not chain "
+                                        f"from {n_in} inputs")
             n_in = w.shape[0]
         if not self.weights or n_in != 2 or self.action_low.shape != (2,) or self.action_high.shape != (2,):
             raise PolicyFormatError(f"the network must end in 2 outputs with 2 action limits, got {n_in}")
@@ -82,7 +83,7 @@ class MlpPolicy:
 
     @property
     def observation(self) -> str:
-        """The observation set of ``obs_labels`` (:mod:`swarm_sim_node.observation_sets`)."""
+        """The observation set of ``obs_labels`` (:mod:`swarm_robot.observation_sets`)."""
         return observation_of_labels(self.obs_labels)
 
     def normalized(self, obs: np.ndarray) -> np.ndarray:

@@ -1,7 +1,7 @@
 """The status of a swarm of controller nodes, from the JSON each publishes on ``~/status``.
 
 A controller node (:mod:`turtlebot_controller.node`) publishes ``{"robot", "driving",
-"missing", "protecting", "events", "problem", "stamp"}`` once a second and on every
+"missing", "protecting", "events", "problem", "warnings", "stamp"}`` once a second and on every
 change. :class:`StatusBoard` keeps the latest of each robot and renders one line:
 robots driving, inputs fresh, protection events.
 """
@@ -56,6 +56,8 @@ class StatusBoard:
         problems = {r: s["problem"] for r, s in self.latest.items() if s.get("problem")}
         for r, problem in problems.items():
             parts.append(f"robot {r}: {problem}")
+        for r, status in self.latest.items():
+            parts.extend(f"robot {r}: {w}" for w in status.get("warnings") or ())
         return "; ".join(parts)
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.stats import wasserstein_distance
 
 SCALE_FLOOR = 0.1
 """Floor of a feature's scale, as a fraction of its spread over all compared rollouts."""
@@ -31,13 +32,9 @@ def pooled(features: np.ndarray) -> np.ndarray:
 
 def wasserstein_1d(a: np.ndarray, b: np.ndarray) -> float:
     """Wasserstein-1 distance between the empirical distributions of samples ``a`` and ``b`` (1-D)."""
-    a, b = np.sort(np.asarray(a, dtype=np.float64)), np.sort(np.asarray(b, dtype=np.float64))
-    if a.size == 0 or b.size == 0:
+    if np.size(a) == 0 or np.size(b) == 0:
         raise ValueError("wasserstein_1d: empty sample")
-    grid = np.sort(np.concatenate((a, b)))
-    cdf_a = np.searchsorted(a, grid[:-1], side="right") / a.size
-    cdf_b = np.searchsorted(b, grid[:-1], side="right") / b.size
-    return float(np.sum(np.abs(cdf_a - cdf_b) * np.diff(grid)))
+    return float(wasserstein_distance(np.ravel(a), np.ravel(b)))
 
 
 def feature_scales(demo: np.ndarray, reference: Sequence[np.ndarray] = ()) -> np.ndarray:
@@ -52,7 +49,8 @@ def feature_scales(demo: np.ndarray, reference: Sequence[np.ndarray] = ()) -> np
 
 
 def feature_distances(policy: np.ndarray, demo: np.ndarray, scales: np.ndarray) -> np.ndarray:
-    """Per-feature scaled distances (F,) of policy samples (S, F) to demonstration samples (S', F); NaN where scale 0."""
+    """Per-feature scaled distances (F,) of policy samples (S, F) to demonstration samples (S', F); NaN where
+    scale 0."""
     out = np.full(demo.shape[1], np.nan)
     for k in range(demo.shape[1]):
         if scales[k] > 0:

@@ -28,7 +28,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from swarm_sim_node.missions import MISSIONS
+from swarm_robot.missions import MISSIONS
 
 from ..config import PAPER_OPTIONS, TrainConfig
 
@@ -41,7 +41,7 @@ PAPER_SOURCES = ("scripted", "ppo")
 
 def hand_bag(mission: str) -> Path:
     """The shipped hand demonstration of ``mission`` (it may not exist)."""
-    from swarm_sim_node.workspace import BAG_DIR
+    from swarm_interface.workspace import BAG_DIR
     return BAG_DIR / mission / "hand"
 VARIANT_TARGETS = {m: PAPER_SOURCES for m in ("controlled_speed", "dispersion", "foraging", "aggregation")}
 """(mission, sources) the beyond-paper variants run on: what the paper could not imitate (and Aggregation from
@@ -77,7 +77,8 @@ VARIANTS: dict[str, Variant] = {
        for group in ("speed", "grouping", "coverage", "visits", "travel")},
     "heading": Variant({**PAPER_OPTIONS, "observation": "heading"}, OBSERVATION_TARGETS),
     "heading_patch": Variant({**PAPER_OPTIONS, "observation": "heading_patch"}, OBSERVATION_TARGETS),
-    "heading_patch_bc": Variant({**PAPER_OPTIONS, "observation": "heading_patch", "bc_epochs": 20}, OBSERVATION_TARGETS),
+    "heading_patch_bc": Variant({**PAPER_OPTIONS, "observation": "heading_patch", "bc_epochs": 20},
+                                OBSERVATION_TARGETS),
     "critic": Variant({**PAPER_OPTIONS, "critic": "swarm"}, None),
     "tt_gp": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP}, None),
     "tt_gp_critic": Variant({**PAPER_OPTIONS, **TRANSITION_TIME_GP, "critic": "swarm"}, None),
@@ -93,9 +94,9 @@ VARIANTS: dict[str, Variant] = {
     "airl": Variant({**PAPER_OPTIONS, "adversary": "airl"}, None),
 }
 """The named trainer variants: ``default`` is TrainConfig's defaults, ``paper`` the paper's configuration and every
-other variant the paper's with some options changed (``budget_factor`` multiplies the preset's timesteps; ``no_<group>``: the
-discriminator does not see that feature group; ``heading*``: the policy observes more than the paper's 10
-values, :mod:`swarm_sim_node.observation_sets`)."""
+other variant the paper's with some options changed (``budget_factor`` multiplies the preset's timesteps;
+``no_<group>``: the discriminator does not see that feature group; ``heading*``: the policy observes more than the
+paper's 10 values, :mod:`swarm_robot.observation_sets`)."""
 
 
 @dataclass(frozen=True)
@@ -151,7 +152,8 @@ class ExperimentSpec:
     runs: int | None = None
     """Seeds per cell (default: the preset's)."""
     first_seed: int = 0
-    """The cells' seeds are first_seed .. first_seed + runs - 1 (held-out seeds: not those a configuration was chosen on)."""
+    """The cells' seeds are first_seed .. first_seed + runs - 1 (held-out seeds: not those a configuration was chosen
+    on)."""
     preset: str = "full"
     variants: tuple[str, ...] = ("paper",)
     eval_episodes: int = 5
@@ -244,7 +246,7 @@ def _config(spec: ExperimentSpec, algo: str, **values) -> dict:
 def build_jobs(spec: ExperimentSpec) -> list[Job]:
     """Every job of the grid, dependencies before dependants; seed 0 of every cell before seed 1 (a grid cut
     short has runs in every cell)."""
-    from swarm_sim_node.workspace import BAG_DIR
+    from swarm_interface.workspace import BAG_DIR
 
     out = Path(spec.out)
     grid = cells(spec)

@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import bootstrap
 
-from swarm_sim_node.missions import MISSIONS
+from swarm_robot.missions import MISSIONS
 
 from ..evaluation import EvalRow, plot_violins, read_csv
 from .feature_distance import feature_distance, feature_scales, pooled
@@ -111,19 +112,22 @@ def ratio_score(final: Sequence[float], reference: Sequence[float] | float, demo
     per_run = not np.isscalar(reference)
     ref = np.asarray(reference, dtype=np.float64)
 
-    def score(idx: np.ndarray) -> float:
-        r = ref[idx].mean() if per_run else float(ref)
+    def score(f: np.ndarray, r: np.ndarray | float, axis: int = -1) -> np.ndarray:
+        r = np.mean(r, axis=axis) if per_run else float(ref)
         denom = demo - r
-        return (final[idx].mean() - r) / denom if abs(denom) > 1e-9 else np.nan
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(np.abs(denom) > 1e-9, (np.mean(f, axis=axis) - r) / denom, np.nan)
 
     if final.size == 0:
         return Score(np.nan, None, None)
-    value = score(np.arange(final.size))
+    value = float(score(final, ref))
     if final.size < 2 or not np.isfinite(value):
         return Score(value, None, None)
-    boots = np.array([score(rng.integers(0, final.size, final.size)) for _ in range(n_boot)])
-    low, high = np.nanpercentile(boots, [2.5, 97.5])
-    return Score(value, float(low), float(high))
+    data = (final, ref) if per_run else (final,)
+    statistic = score if per_run else (lambda f, axis=-1: score(f, ref, axis))
+    ci = bootstrap(data, statistic, paired=per_run, vectorized=True, n_resamples=n_boot, confidence_level=0.95,
+                   method="percentile", random_state=rng).confidence_interval
+    return Score(value, float(ci.low), float(ci.high))
 
 
 def mean_std_n(values: Sequence[float]) -> str:
@@ -248,7 +252,8 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with
              f"Generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by `swarmgail experiment` "
              f"(`gail_trainer.experiment`): `{spec_command(spec)}`.", "",
              f"- preset **{spec.preset}**: missions {', '.join(spec.missions)}; sources {', '.join(spec.sources)}; "
-             f"{spec.n_runs} runs (seeds {spec.seeds[0]}..{spec.seeds[-1]}) per cell; variants {', '.join(spec.variants)}; "
+             f"{spec.n_runs} runs (seeds {spec.seeds[0]}..{spec.seeds[-1]}) per cell; "
+             f"variants {', '.join(spec.variants)}; "
              f"{spec.eval_episodes} evaluations per policy; {spec.trivial_episodes} episodes per trivial policy.",
              f"- jobs done: {n_done} of {len(jobs)}"
              + ("" if n_done == len(jobs) else " — **the grid is incomplete; the tables show what ran**") + ".",
@@ -269,8 +274,9 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with
     cpu = _job_seconds(out, jobs, "cpu_seconds")
     if cpu:
         total = sum(sum(v) for v in cpu.values())
-        lines.append(f"- job CPU time (jobs that recorded it): " + ", ".join(
-            f"{k} {len(v)} x {np.mean(v):.0f} s" for k, v in sorted(cpu.items())) + f"; {total / 60:.1f} CPU-min in all.")
+        lines.append("- job CPU time (jobs that recorded it): " + ", ".join(
+            f"{k} {len(v)} x {np.mean(v):.0f} s" for k, v in sorted(cpu.items()))
+            + f"; {total / 60:.1f} CPU-min in all.")
     loads = [s["load"] for s in sessions if "load" in s]
     if loads:
         lines.append(f"- machine: {sessions[-1].get('cpus', '?')} cores; 1-min load average at session start "
@@ -278,7 +284,8 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with
     if notes is not None:
         lines += ["", Path(notes).read_text().rstrip()]
     lines += ["", "## Returns", "",
-              "Violins per mission: blue = scripted (and human) demonstrations, brown = PPO demonstrations; dark = initial "
+              "Violins per mission: blue = scripted (and human) demonstrations, brown = PPO demonstrations; "
+              "dark = initial "
               f"policy (pi_0), light = final policy; one circle per evaluation (variant {main}).", ""]
     lines += [f"![{p.stem}](plots/{p.name})" for p in figures if p.name == "returns.png"]
     lines += ["", "## Scores", "",
@@ -324,9 +331,11 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with
     if variant_figures:
         lines += ["", "## Beyond the paper: variants", "",
                   "Final-policy returns per variant (one circle per evaluation; dashed: the demonstrations' mean), on "
-                  "the missions the paper could not imitate; the variants' trainer options are in `gail_trainer.experiment.grid.VARIANTS`. "
+                  "the missions the paper could not imitate; the variants' trainer options are in "
+                  "`gail_trainer.experiment.grid.VARIANTS`. "
                   "The `heading*` variants change the policy's input (`--observation`: the arena-frame heading, and a "
-                  "memory of the last coloured patch), not only the training: they are not the paper's observation.", ""]
+                  "memory of the last coloured patch), not only the training: they are not the paper's "
+                  "observation.", ""]
         lines += [f"![{p.stem}](plots/{p.name})" for p in variant_figures]
     lines.append("")
     path = out / "REPORT.md"
@@ -392,9 +401,11 @@ def comparison_lines(summaries: Sequence[CellSummary], other: Path) -> list[str]
     def cell(value, low, high) -> str:
         return "-" if value in (None, "") else f"{float(value):.2f} [{float(low):.2f}, {float(high):.2f}]"
 
-    out = [f"Score, score against the best trivial policy [95 % bootstrap CI over runs] and final feature distance, here "
+    out = [f"Score, score against the best trivial policy [95 % bootstrap CI over runs] and final feature "
+           f"distance, here "
            f"({', '.join(mine)}) and in `{other}` ({', '.join(variants)}; its own seeds, see its report).", "",
-           "| mission | source | " + " | ".join(f"{v} score | {v} vs trivial | {v} distance" for v in [*mine, *variants])
+           "| mission | source | "
+           + " | ".join(f"{v} score | {v} vs trivial | {v} distance" for v in [*mine, *variants])
            + " |", "| --- | --- |" + " ---: | ---: | ---: |" * (len(mine) + len(variants))]
     cells_ = list(dict.fromkeys((s.cell.mission, s.cell.source) for s in summaries))
     for mission, source in cells_:

@@ -17,7 +17,7 @@ from pathlib import Path
 from swarm_bags.rollout import Rollout, rollout_script
 from swarm_behaviors.missions import demo_script
 from swarm_behaviors.script import DemoScript
-from swarm_sim_node.arena import Arena, parse_arena
+from swarm_robot.arena import Arena, parse_arena
 from turtlebot_controller.policy_runtime import load_policy
 
 from ..rollouts import run_policy, runtime_actor
@@ -59,7 +59,8 @@ def scale_script(script: DemoScript, factor: float) -> DemoScript:
         if e.command is not None:
             e = dataclasses.replace(e, command=dataclasses.replace(e.command, target=point(e.command.target)))
         else:
-            e = dataclasses.replace(e, beacons=tuple(dataclasses.replace(b, center=point(b.center), radius=b.radius * factor,
+            e = dataclasses.replace(e, beacons=tuple(dataclasses.replace(b, center=point(b.center),
+                                                                         radius=b.radius * factor,
                                                                          target=point(b.target)) for b in e.beacons))
         events.append(e)
     return dataclasses.replace(script, events=tuple(events))

@@ -15,8 +15,8 @@ import numpy as np
 from swarm_bags.rollout import Rollout, rollout_script
 from swarm_behaviors.commands import Command
 from swarm_behaviors.script import DemoScript, ScriptEvent
-from swarm_sim_node.arena import Arena
-from swarm_sim_node.robot_model import V_MAX
+from swarm_robot.arena import Arena
+from swarm_robot.robot_model import V_MAX
 
 from ..rollouts import run_policy
 
