@@ -126,6 +126,7 @@ def test_the_install_space_alone_provides_the_robot_packages_and_finds_arenas_by
     assert found["arena_json"] == str(ws / SHARE / "arenas" / "dispersion.json")
 
 
+@pytest.mark.ros
 def test_the_installed_controller_starts_and_stops_cleanly_on_sigint(workspace, tmp_path):
     ws, env, _, _ = workspace
     still_policy(tmp_path / "policy")

@@ -34,6 +34,9 @@ STOP_DEADLINE = 4.0
 rare hang inside the DDS teardown was seen under load) prints every thread's stack to its
 log and exits at once. Nothing of a node's own is left undone by then: the spin loop
 has ended and no node keeps state that outlives it."""
+HARD_DEADLINE_EXTRA = 1.5
+"""Seconds after :data:`STOP_DEADLINE` at which a node whose teardown holds the GIL is ended regardless
+(its stacks in the log, exit status 1): still before an orchestrator's SIGKILL (SIGINT + 5 s + 2 s)."""
 
 
 def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
@@ -50,6 +53,9 @@ def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
             deadline = threading.Timer(STOP_DEADLINE, _give_up, args=(name,))
             deadline.daemon = True
             deadline.start()
+            # a teardown stuck in C code that holds the GIL starves the timer above: faulthandler's own
+            # thread needs no GIL, dumps every stack to the log and exits (status 1) before a SIGKILL would
+            faulthandler.dump_traceback_later(STOP_DEADLINE + HARD_DEADLINE_EXTRA, exit=True)
         stop.append(signum)
 
     previous = {sig: signal.signal(sig, request_stop) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -75,6 +81,7 @@ def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        faulthandler.cancel_dump_traceback_later()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     return 0

@@ -53,8 +53,10 @@ def arena_path(value: str | Path) -> Path:
     if path.is_file() or path.parent != Path(".") or not path.name:
         return path
     name = path.name if path.suffix == ".json" else f"{path.name}.json"
-    for folder in arena_dirs():
+    folders = [d for d in arena_dirs() if d.is_dir()]
+    for folder in folders:
         if (folder / name).is_file():
             return folder / name
     raise ArenaError("file", f"no arena file {str(value)!r}, nor a shipped arena {name} in "
-                             f"{', '.join(map(str, arena_dirs()))} (shipped: {', '.join(shipped_arenas()) or 'none'})")
+                             f"{', '.join(map(str, folders)) or 'no arena folder'} "
+                             f"(shipped: {', '.join(shipped_arenas()) or 'none'})")
