@@ -137,9 +137,17 @@ def test_controller_refuses_a_missing_policy(tmp_path):
 
 def test_a_base_of_the_other_cmd_vel_type_a_foreign_pose_type_and_no_hazard_publisher_are_named(tmp_path):
     """A TurtleBot 4 on Jazzy hears TwistStamped; a controller fixed to Twist must not claim to drive it. A pose
-    topic carrying another message type, and a Create 3 whose hazards are not relayed, are named in the status."""
+    topic carrying another message type, a Create 3 whose hazards are not relayed, and a Create 3 whose
+    reflexes are on (its motion_control node's parameters) are named in the status."""
+    from rclpy.node import Node
+
     forward_policy(tmp_path / "policy")
     probe = Probe("graph_probe")
+    base = Node("motion_control", namespace="/tb4_0", context=probe.context)  # the Create 3's, as it declares them
+    base.declare_parameter("reflexes_enabled", True)
+    base.declare_parameter("reflexes.REFLEX_BUMP", True)
+    base.declare_parameter("reflexes.REFLEX_PROXIMITY_SLOWDOWN", True)
+    probe.executor.add_node(base)
     probe.record("/tb4_0/turtlebot_controller/status", String, convert=lambda m: json.loads(m.data))
     probe.node.create_publisher(String, "/vrpn_mocap/tb4_1/pose", 10)  # an older receiver's own message type
     spec = lab_robot(tmp_path / "policy")
@@ -162,11 +170,15 @@ def test_a_base_of_the_other_cmd_vel_type_a_foreign_pose_type_and_no_hazard_publ
                        "the foreign pose type to be named")
             if hazards:
                 wait_until(lambda: warned("create3_republisher"), 60, "the missing hazard publisher to be named")
+            wait_until(lambda: warned("reflexes are on (REFLEX_BUMP, REFLEX_PROXIMITY_SLOWDOWN)"), 60,
+                       "the Create 3's reflexes to be named")
             assert not any(s["driving"] for s in status()), [s for s in status() if s["driving"]][:1]
     finally:
+        probe.executor.remove_node(base)
+        base.destroy_node()
         probe.close()
     log = (tmp_path / "logs" / "tb4_0.log").read_text()
-    assert "does not hear it" in log and "std_msgs/msg/String" in log
+    assert "does not hear it" in log and "std_msgs/msg/String" in log and log.count("reflexes are on") == 1
 
 
 def test_the_pose_relay_feeds_controllers_one_pose_array_and_drops_an_occluded_subject(tmp_path):

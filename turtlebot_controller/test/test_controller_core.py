@@ -130,3 +130,24 @@ def test_bad_configuration_is_refused_naming_the_parameter():
         ControllerCore(policy=lambda o: o, robots=[0], robot=0, lidar_source="camera")
     with pytest.raises(ValueError, match="input_timeout"):
         ControllerCore(policy=lambda o: o, robots=[0], robot=0, input_timeout=0.0)
+
+
+def test_a_turtlebot_4_scan_reads_right_with_the_default_lidar_mounting():
+    """The RPLIDAR of a TurtleBot 4 is yawed +90 deg: its beam 0 points to the robot's left. With the
+    default ``scan_yaw`` the sectors are the robot's, as from a laser aligned with the base."""
+    from turtlebot_controller.turtlebot4 import LIDAR_YAW
+
+    aligned = cast_scan(POS[None], THETA[None], range_max=3.0)[0]
+    mounted = cast_scan(POS[None], THETA[None] + LIDAR_YAW, range_max=3.0)[0]  # beams in the laser's frame
+    angle_min, inc = beam_angles()
+    for i in range(len(POS)):
+        expected = sectors_from_scan(aligned[i], angle_min, inc, 3.0)
+        core = ControllerCore(policy=lambda o: np.zeros(2), robots=[0], robot=0, lidar_source="scan",
+                              scan_yaw=LIDAR_YAW)
+        core.on_scan(mounted[i], angle_min, inc, 0.0, 3.0, 0)
+        np.testing.assert_allclose(core.obs.sectors, expected, atol=2e-3)
+        unmounted = ControllerCore(policy=lambda o: np.zeros(2), robots=[0], robot=0, lidar_source="scan",
+                                   scan_yaw=0.0)
+        unmounted.on_scan(mounted[i], angle_min, inc, 0.0, 3.0, 0)
+        if (expected < 2.0).any():
+            assert not np.allclose(unmounted.obs.sectors, expected, atol=2e-3)  # the wrong mounting misreads
