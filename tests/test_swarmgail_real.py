@@ -89,3 +89,8 @@ def test_a_lab_with_its_own_names_and_best_effort_robots_reaches_the_aggregator(
 def test_per_robot_names_must_match_the_robots():
     result = swarmgail_real("--robots", "0,1", "--namespace", "/robot1,/robot2,/robot3")
     assert result.returncode == 2 and "one per robot" in result.stderr
+
+
+def test_recording_under_other_names_is_refused_with_the_reason(tmp_path):
+    result = swarmgail_real("--robots", "0", "--namespace", "/robot1", "--record", str(tmp_path / "bag"))
+    assert result.returncode == 2 and "records the interface's names" in result.stderr, result.stderr

@@ -104,6 +104,9 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--record {args.record} exists already")
         namespaces = per_robot(args.namespace, len(robots), "--namespace")
         poses = per_robot(args.pose_topic, len(robots), "--pose-topic")
+        if args.record is not None and remaps(namespaces, poses):
+            raise ValueError("--record records the interface's names (/robot_i/..., /vicon/robot_i/robot_i); with "
+                             "other --namespace or --pose-topic names remap them on the robots and the receiver")
         aggregator = NodeSpec(AGGREGATOR.name, AGGREGATOR.module, remaps(namespaces, poses))
         specs = [aggregator]
         params = node_parameters([AGGREGATOR.name], mission=args.mission, overrides={AGGREGATOR.name: {
