@@ -101,8 +101,9 @@ test: $(STAMP) browser $(IFACE_STAMP) lint $(JAZZY_STAMP) $(COLCON_STAMP)
 	$(PY) -m pytest -q -m "not slow" -n 2 --dist loadfile
 	$(JAZZY_TEST)
 
-test-all: $(STAMP) browser $(IFACE_STAMP) lint $(COLCON_STAMP)
+test-all: $(STAMP) browser $(IFACE_STAMP) lint $(JAZZY_STAMP) $(COLCON_STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadfile
+	$(JAZZY_TEST)
 
 # VMAS, the simulator baseline, gets its own venv: it pulls the old `gym`, which breaks `imitation`.
 BENCH_VENV  := build/bench-venv
