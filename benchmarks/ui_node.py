@@ -28,6 +28,7 @@ from sim_node import cpu_seconds
 from timing import FULL, QUICK, rate
 
 from swarm_interface.workspace import ARENA_DIR
+from swarm_ui.access import TOKEN_ENV, new_token
 
 ROBOTS = (3, 100)
 SCENE_RATE = 15.0
@@ -44,10 +45,10 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
-def start(module: str, params: dict) -> subprocess.Popen:
+def start(module: str, params: dict, env: dict | None = None) -> subprocess.Popen:
     args = [arg for k, v in params.items() for arg in ("-p", f"{k}:={v}")]
     return subprocess.Popen([sys.executable, "-m", module, "--ros-args", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+                            stderr=subprocess.DEVNULL, env=env)
 
 
 def measure(robots: int, *, windows: int, seconds: float) -> dict:
@@ -57,10 +58,12 @@ def measure(robots: int, *, windows: int, seconds: float) -> dict:
 
     arena = str(ARENA_DIR / "crowd.json")
     port = free_port()
+    token = new_token()  # the page's token, given to the UI node as `swarmgail sim` does
     procs = [
         start("swarm_sim_node.node", {"robots": robots, "arena_file": arena, "rate_factor": 1.0}),
         start("swarm_behaviors.node", {"robots": robots, "arena_file": arena, "use_sim_time": "true"}),
-        start("swarm_ui.node", {"robots": robots, "arena_file": arena, "port": port, "scene_rate": SCENE_RATE}),
+        start("swarm_ui.node", {"robots": robots, "arena_file": arena, "port": port, "scene_rate": SCENE_RATE},
+              env={**os.environ, TOKEN_ENV: token}),
     ]
     ui = procs[2]
     try:
@@ -70,7 +73,7 @@ def measure(robots: int, *, windows: int, seconds: float) -> dict:
             deadline = time.monotonic() + START_TIMEOUT
             while True:
                 try:
-                    page.goto(f"http://127.0.0.1:{port}/")
+                    page.goto(f"http://127.0.0.1:{port}/?token={token}")
                     break
                 except Exception as exc:
                     if time.monotonic() > deadline or ui.poll() is not None:

@@ -45,6 +45,7 @@ def test_bag_info_of_a_bag_with_problems_exits_2_and_recover_repairs_it(tmp_path
     assert code == 2 and "mission:   foraging" in out
     assert_one_line_error(err, str(tmp_path / "t"), "truncated", "more problems")
     kept = len(read_bag(tmp_path / "t").messages)
+    assert f"recover:   `swarmgail bag recover {tmp_path / 't'}` restores {kept} messages" in out  # what it does
     code, out, err = run_cli(capsys, "bag", "recover", tmp_path / "t")
     assert code == 0 and err == "" and f"recovered {kept} messages" in out
     code, _, err = run_cli(capsys, "bag", "info", tmp_path / "t")

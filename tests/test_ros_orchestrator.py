@@ -39,7 +39,7 @@ def test_sim_starts_prints_status_and_stops_cleanly_after_the_duration():
     assert done.returncode == 0, done.stdout + done.stderr
     started = dict(STARTED.findall(done.stdout))
     assert set(started) == {"swarm_sim", "swarm_behaviors", "feature_aggregator", "swarm_ui"}
-    assert re.search(r"^swarmgail sim: mission .*; open http://127\.0\.0\.1:\d+/$",
+    assert re.search(r"^swarmgail sim: mission .*; open http://127\.0\.0\.1:\d+/\?token=[\w-]+$",
                      done.stdout.splitlines()[0]), done.stdout
     assert STATUS.search(done.stdout), done.stdout
     assert done.stdout.rstrip().endswith("stopped cleanly")

@@ -5,12 +5,17 @@ order; each test judges what happened from the ROS topics (poses, ``/swarm/behav
 the messages the page sent) or from the project's bag reader, never from page internals alone.
 Each stage saves a screenshot under ``build/ui/``. The first test serves the page from a
 bare :class:`~swarm_ui.server.UiServer` whose hello says other things than the project's
-constants, to show the page draws what the server says.
+constants, to show the page draws what the server says. Pages without the run's token, of
+another origin, or reached under another host name (DNS rebinding) are refused; after a restart
+with a new token the page says so, and with the token kept it reconnects by itself.
 """
 from __future__ import annotations
 
+import http.server
 import json
 import math
+import shutil
+import threading
 import time
 
 import numpy as np
@@ -106,7 +111,7 @@ def test_the_page_draws_robots_at_the_radius_the_server_sent(browser):
                       on_action=lambda client, message: None, on_connect=greet, scene_rate=10.0)
     errors: list[str] = []
     try:
-        page = open_page(browser, server.url, errors)
+        page = open_page(browser, server.page_url, errors)
         assert page.evaluate("ui.config.robot_radius") == radius
         assert page.evaluate(ROBOT_SHAPES) == [[radius, radius, gray]] * 2
         # picking a robot by click uses the same radius: 0.25 m from its centre is on its body (not at 0.17 m)
@@ -364,8 +369,100 @@ def test_pause_resume_rate_and_reset_with_a_seed_from_the_page(ui):
     wait_until(lambda: page.evaluate("ui.seed") == 11, 10, "the page to show the seed")
 
 
-def test_the_page_reconnects_after_a_simulator_restart(ui):
+BROWSER_NOISE = ("WebSocket connection to", "Failed to load resource")
+"""What chromium itself logs of each refused or failed connection attempt (never the page's own errors)."""
+
+
+def quiet(errors: list[str]) -> list[str]:
+    return [e for e in errors if not any(noise in e for noise in BROWSER_NOISE)]
+
+
+def refusals(sim, reason: str) -> int:
+    """Lines of the UI node's log that report a refusal for ``reason``."""
+    return sum("refused GET" in line and reason in line for line in sim.node_log("swarm_ui").splitlines())
+
+
+def wait_refused(page, reason: str) -> None:
+    page.wait_for_function(f"ui.refused === {json.dumps(reason)}", timeout=60_000)
+    assert not page.evaluate("ui.connected") and page.evaluate("ui.framesReceived") == 0
+    assert page.inner_text("#connection") == "refused"
+
+
+def test_pages_without_the_token_of_another_origin_or_host_are_refused(ui, browser):
+    sim, main = ui["sim"], ui["page"]
+    address = f"http://127.0.0.1:{sim.port}/"
+    errors: list[str] = []
+    # the page without a token, and with another run's: served, but its WebSocket is refused; it says why
+    lone = browser.new_page()
+    lone.on("pageerror", lambda exc: errors.append(f"page error: {exc}"))
+    lone.goto(address)
+    wait_refused(lone, "no token")
+    assert "refused this page (no token); open the URL `swarmgail sim` printed" in lone.inner_text("#banner")
+    screenshot(lone, "refused_no_token")
+    lone.goto(address + "?token=" + "x" * len(sim.token))
+    wait_refused(lone, "wrong token")
+    assert "a restarted simulator has a new token: open the URL it printed" in lone.inner_text("#banner")
+    lone.close()
+    # a page of another origin (another port of this host) opening a WebSocket with the right token
+    with http_site() as other:
+        foreign = browser.new_page()
+        foreign.goto(other)
+        opened = foreign.evaluate("""url => new Promise(done => { const ws = new WebSocket(url);
+            ws.onopen = () => done('open'); ws.onclose = () => done('closed'); })""",
+                                  f"ws://127.0.0.1:{sim.port}/ws?token={sim.token}")
+        assert opened == "closed"
+        foreign.close()
+    # DNS rebinding: another name that resolves to 127.0.0.1, with the right token: the page itself is refused
+    rebinding = browser.browser_type.launch(executable_path=shutil.which("chromium"), headless=True, args=[
+        "--no-sandbox", "--host-resolver-rules=MAP evil.example 127.0.0.1"])
+    try:
+        page = rebinding.new_page()
+        response = page.goto(f"http://evil.example:{sim.port}/?token={sim.token}")
+        assert response.status == 403
+        assert page.inner_text("body").startswith(f"refused: foreign Host 'evil.example:{sim.port}'")
+    finally:
+        rebinding.close()
+    # each refusal logged once with its reason, no traceback; the real page kept its scenes
+    reasons = ["no token", "wrong token", f"foreign Origin '{other.rstrip('/')}'",
+               f"foreign Host 'evil.example:{sim.port}'"]
+    wait_until(lambda: all(refusals(sim, r) for r in reasons), 20, "the refusals in the UI node's log")
+    assert [refusals(sim, r) for r in reasons] == [1] * len(reasons), sim.node_log("swarm_ui")[-3000:]
+    assert "Traceback" not in sim.node_log("swarm_ui")
+    assert not errors, errors
+    t0 = main.evaluate("ui.scene.t")
+    main.wait_for_function(f"ui.connected && ui.scene.t > {t0 + 0.5}", timeout=30_000)
+
+
+class http_site:
+    """A page of another origin: a bare HTTP server on another port of 127.0.0.1 (``with``: its URL)."""
+
+    def __enter__(self) -> str:
+        class Blank(http.server.BaseHTTPRequestHandler):
+            def do_GET(self):
+                body = b"<!DOCTYPE html><title>another site</title>"
+                self.send_response(200)
+                self.send_header("Content-Type", "text/html")
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body)
+
+            def log_message(self, *args):
+                pass
+        self.server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Blank)
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+        return f"http://127.0.0.1:{self.server.server_address[1]}/"
+
+    def __exit__(self, *exc) -> None:
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_after_a_restart_the_page_says_it_needs_the_new_url_or_reconnects_with_a_kept_token(ui):
+    """A restarted `swarmgail sim` has a new token: the open page cannot connect, says so and stops trying;
+    the new URL works. Restarted with the same token (SWARM_UI_TOKEN), the page reconnects by itself."""
     page, system = ui["page"], ui
+    sockets: list = []
+    page.on("websocket", lambda ws: sockets.append(ws.url))
     old = system["sim"]
     system["probe"].close()
     assert old.stop() == 0, "".join(old.lines)
@@ -374,10 +471,34 @@ def test_the_page_reconnects_after_a_simulator_restart(ui):
     sim = SimProcess(robots=ROBOTS, log_dir=system["root"] / "logs2", bag_dir=system["root"] / "bags", port=old.port)
     system["sim"] = sim
     system["probe"] = SwarmProbe(ROBOTS)
+    assert sim.token != old.token
     sim.wait_running()
+    page.wait_for_function("ui.refused === 'wrong token'", timeout=60_000)
+    assert not page.evaluate("ui.connected")
+    assert "(wrong token); a restarted simulator has a new token: open the URL it printed" in page.inner_text(
+        "#banner")
+    screenshot(page, "restarted_new_token")
+    tried = len(sockets)
+    time.sleep(3.0)  # three reconnection periods: it stopped trying
+    assert len(sockets) == tried
+    assert refusals(sim, "wrong token") == 1, sim.node_log("swarm_ui")[-3000:]
+    page.goto(sim.url)
+    page.wait_for_function("ui.connected && ui.scene && ui.scene.t !== null", timeout=60_000)
+    assert page.evaluate("ui.refused") is None
+    # the same token kept across a restart: the page reconnects by itself
+    system["probe"].close()
+    assert sim.stop() == 0, "".join(sim.lines)
+    page.wait_for_function("!ui.connected", timeout=20_000)
+    assert "reconnecting" in page.inner_text("#banner")
+    kept = SimProcess(robots=ROBOTS, log_dir=system["root"] / "logs3", bag_dir=system["root"] / "bags",
+                      port=old.port, token=sim.token)
+    system["sim"] = kept
+    system["probe"] = SwarmProbe(ROBOTS)
+    assert kept.token == sim.token and kept.port == old.port
+    kept.wait_running()
     page.wait_for_function("ui.connected && ui.scene && ui.scene.t !== null", timeout=60_000)
     assert "Reconnected" in page.inner_text("#banner")
-    # the browser itself logs each refused connection attempt; nothing else may show
-    system["errors"][:] = [e for e in system["errors"] if "WebSocket connection to" not in e]
+    # the browser itself logs each refused or failed connection attempt; nothing else may show
+    system["errors"][:] = quiet(system["errors"])
     assert page.evaluate("ui.arena.name") == "foraging"
     screenshot(page, "reconnected")

@@ -54,7 +54,11 @@ def test_the_bag_holds_the_session_and_the_page_command(hand):
     statuses = [json.loads(m.decode().data) for m in bag.on("/swarm/command_status")]
     assert {"status": "accepted", "kind": "command", "id": hand.command["id"]} in statuses, statuses
     duration = (bag.end_time() - bag.start_time()) * 1e-9
-    assert HAND_SECONDS - 1e-6 <= duration <= HAND_SECONDS + 6.0, duration  # the stop's round trip adds about 1 s
+    assert HAND_SECONDS - 1e-6 <= duration, duration
+    # the bag lies within the page's own session: after the Record click, before the stop's answer (in simulated
+    # time, however long the round trips took on a busy machine)
+    assert bag.start_time() * 1e-9 >= hand.sim_clicked - 1e-6 and bag.end_time() * 1e-9 <= hand.sim_stopped, (
+        bag.start_time() * 1e-9, bag.end_time() * 1e-9, hand.sim_clicked, hand.sim_stopped)
     assert len(bag.on("/vicon/robot_0/robot_0")) >= 10 * HAND_SECONDS  # 10 Hz, none lost
 
 

@@ -8,6 +8,7 @@ stamps of simulated time.
 from __future__ import annotations
 
 import json
+import os
 import queue
 import re
 import shutil
@@ -17,6 +18,7 @@ import sys
 import tempfile
 import threading
 import time
+import urllib.request
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,31 +30,41 @@ from visualization_msgs.msg import MarkerArray
 
 from swarm_behaviors.node import STATE_QOS
 from swarm_interface import topics
+from swarm_ui.access import TOKEN_ENV
 
 REPO = Path(__file__).resolve().parent.parent
 SHOTS = REPO / "build" / "ui"
-URL = re.compile(r"open (http://127\.0\.0\.1:(\d+)/)")
+URL = re.compile(r"open (http://127\.0\.0\.1:(\d+)/\?token=([\w-]+))$")
+"""The URL ``swarmgail sim`` prints on its first line: the page's address, port, and the run's token."""
 STATUS = re.compile(r"sim\s+[\d.]+ s \|")
 MARKERS = "/swarm/markers"
 
 
 class SimProcess:
-    """``swarmgail sim`` with its page on ``port`` (0: any free port); ``url`` once it printed it."""
+    """``swarmgail sim`` with its page on ``port`` (0: any free port); ``url`` (with the token), ``port`` and
+    ``token`` as it printed them on its first line.
+
+    ``token``: the page's token, kept across restarts (``SWARM_UI_TOKEN``); None, as a user runs it: a new
+    one for this run.
+    """
 
     def __init__(self, *, robots: int, log_dir: Path, bag_dir: Path, port: int = 0, rate_factor: float = 3.0,
-                 seed: int = 3, mission: str = "foraging"):
+                 seed: int = 3, mission: str = "foraging", token: str | None = None):
         cmd = [sys.executable, "-m", "swarmgail.cli", "sim", "--robots", str(robots), "--mission", mission,
                "--rate-factor", str(rate_factor), "--seed", str(seed), "--ui-port", str(port),
                "--log-dir", str(log_dir), "--bag-dir", str(bag_dir), "--status-period", "1"]
         self.log_dir = log_dir
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env = {k: v for k, v in os.environ.items() if k != TOKEN_ENV}
+        if token is not None:
+            env[TOKEN_ENV] = token
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
         self.lines: list[str] = []
         self._queue: queue.Queue[str] = queue.Queue()
         threading.Thread(target=self._read, daemon=True).start()
         first = self._next(60)
-        match = URL.search(first)
+        match = URL.search(first.rstrip("\n"))
         assert match, f"the first line names no URL: {first!r}"
-        self.url, self.port = match.group(1), int(match.group(2))
+        self.url, self.port, self.token = match.group(1), int(match.group(2)), match.group(3)
 
     def _read(self) -> None:
         for line in self.proc.stdout:
@@ -66,9 +78,21 @@ class SimProcess:
             raise AssertionError(f"swarmgail sim printed nothing for {timeout} s: {''.join(self.lines)}") from None
 
     def wait_running(self, timeout: float = 60) -> None:
+        """Until the first status line, and the page served at :attr:`url` (the UI node may start later)."""
         deadline = time.monotonic() + timeout
         while not STATUS.search(self._next(max(0.1, deadline - time.monotonic()))):
             assert self.proc.poll() is None, "".join(self.lines)
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                with urllib.request.urlopen(self.url, timeout=5) as response:
+                    if response.status == 200:
+                        return
+            except OSError:
+                pass
+            assert self.proc.poll() is None, "".join(self.lines)
+            assert time.monotonic() < deadline, f"the page at {self.url} was not served: {''.join(self.lines)}"
+            time.sleep(0.25)
 
     def stop(self) -> int:
         if self.proc.poll() is None:
@@ -219,6 +243,11 @@ class HandRecording:
     then; the bag starts at or just before it)."""
     sim_stop: float
     """Simulated time (s) when Record was clicked again."""
+    sim_clicked: float
+    """Simulated time (s) of the newest poses just before Record was clicked: the bag cannot start earlier."""
+    sim_stopped: float
+    """Simulated time (s) of the newest poses 2 s (simulated) after the page had the stop's answer: the bag
+    ends before it."""
     wall_seconds: float
     """Wall seconds from starting the simulator to its exit."""
 
@@ -257,6 +286,7 @@ def record_hand_aggregation(out_dir: Path, name: str, *, robots: int = 3, rate_f
             try:
                 page = open_page(browser, sim.url, errors)
                 page.fill("#bag-name", name)
+                sim_clicked = probe.sim_time()
                 page.click("#record")
                 started = wait_answer(page, timeout=30)
                 assert started["state"] == "ok", started
@@ -284,6 +314,9 @@ def record_hand_aggregation(out_dir: Path, name: str, *, robots: int = 3, rate_f
                 page.click("#record")
                 stopped = wait_answer(page, timeout=30)
                 assert stopped["state"] == "ok" and "wrote" in stopped["status"], stopped
+                answered = probe.sim_time()  # the probe may lag the recorder: 2 s of simulated time more bound it
+                wait_until(lambda: probe.sim_time() >= answered + 2.0, 60, "2 s of simulated time after the stop")
+                sim_stopped = probe.sim_time()
             finally:
                 browser.close()
         assert not errors, errors
@@ -293,4 +326,5 @@ def record_hand_aggregation(out_dir: Path, name: str, *, robots: int = 3, rate_f
         code = sim.stop()
     assert code == 0, "".join(sim.lines) + sim.node_log("swarm_ui")[-3000:]
     return HandRecording(path=out_dir / name, command=command, answer=answer, sim_start=sim_start,
-                         sim_stop=sim_stop, wall_seconds=time.monotonic() - begin)
+                         sim_stop=sim_stop, sim_clicked=sim_clicked, sim_stopped=sim_stopped,
+                         wall_seconds=time.monotonic() - begin)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from feature_aggregator.features import FEATURE_GROUPS
+from swarm_interface.atomic import atomic_write_text
 from swarm_robot.missions import MISSIONS
 from swarm_robot.observation_sets import OBSERVATIONS
 
@@ -232,9 +233,9 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
     def save(self, path: str | Path) -> None:
-        """Write the configuration as JSON (plus the field docs under ``"_doc"``)."""
+        """Write the configuration as JSON (plus the field docs under ``"_doc"``), atomically."""
         data = {**self.to_dict(), "_doc": field_docs()}
-        Path(path).write_text(json.dumps(data, indent=2) + "\n")
+        atomic_write_text(path, json.dumps(data, indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> TrainConfig:

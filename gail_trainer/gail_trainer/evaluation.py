@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm_bags.rollout import Rollout
+from swarm_interface.atomic import atomic_open, atomic_path
 from swarm_robot.missions import MISSIONS
 from turtlebot_controller.policy_runtime import load_policy
 
@@ -130,10 +131,10 @@ def evaluate_run_rollouts(run: str | Path, protection: bool | None = None) -> tu
 
 
 def write_csv(rows: Sequence[EvalRow], path: str | Path) -> Path:
-    """Write the rows (columns run, mission, algo, source, stage, episode, return)."""
+    """Write the rows (columns run, mission, algo, source, stage, episode, return), atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(["run", "mission", "algo", "source", "stage", "episode", "return"])
         for r in rows:
@@ -185,8 +186,24 @@ def plot_mission(ax, rows: Sequence[EvalRow], mission: str) -> None:
     ax.set_ylabel("return")
 
 
-def plot_violins(rows: Sequence[EvalRow], out_dir: str | Path) -> list[Path]:
-    """One PNG per mission (``returns_<mission>.png``) and all missions in ``returns.png``; their paths."""
+def save_figure(fig, path: Path, *, dpi: int, written: list[Path] | None = None) -> Path:
+    """``fig.savefig(path)`` atomically (the PNG has its name: the same bytes); closes the figure; appends
+    ``path`` to ``written`` once it is complete."""
+    import matplotlib.pyplot as plt
+
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi)
+    finally:
+        plt.close(fig)
+    if written is not None:
+        written.append(path)
+    return path
+
+
+def plot_violins(rows: Sequence[EvalRow], out_dir: str | Path, *, written: list[Path] | None = None) -> list[Path]:
+    """One PNG per mission (``returns_<mission>.png``) and all missions in ``returns.png``; their paths
+    (each also appended to ``written`` as soon as it is complete)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -199,9 +216,7 @@ def plot_violins(rows: Sequence[EvalRow], out_dir: str | Path) -> list[Path]:
     for m in missions:
         fig, ax = plt.subplots(figsize=(4, 3.2), constrained_layout=True)
         plot_mission(ax, rows, m)
-        paths.append(out_dir / f"returns_{m}.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        paths.append(save_figure(fig, out_dir / f"returns_{m}.png", dpi=120, written=written))
     if missions:
         cols = min(3, len(missions))
         nrows = int(np.ceil(len(missions) / cols))
@@ -210,15 +225,18 @@ def plot_violins(rows: Sequence[EvalRow], out_dir: str | Path) -> list[Path]:
             plot_mission(ax, rows, m)
         for ax in list(axes.flat)[len(missions):]:
             ax.set_visible(False)
-        paths.append(out_dir / "returns.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        paths.append(save_figure(fig, out_dir / "returns.png", dpi=120, written=written))
     return paths
 
 
-def evaluate_runs(runs: Sequence[str | Path], out_dir: str | Path,
-                  protection: bool | None = None) -> tuple[list[EvalRow], list[Path]]:
-    """Evaluate every run (see :func:`evaluate_run`); write ``returns.csv`` and the violin PNGs into ``out_dir``."""
+def evaluate_runs(runs: Sequence[str | Path], out_dir: str | Path, protection: bool | None = None, *,
+                  written: list[Path] | None = None) -> tuple[list[EvalRow], list[Path]]:
+    """Evaluate every run (see :func:`evaluate_run`); write ``returns.csv`` and the violin PNGs into ``out_dir``.
+
+    Each file is written atomically and appended to ``written`` once complete (what a
+    failed write, a :class:`~swarm_interface.atomic.WriteError`, left done)."""
+    written = [] if written is None else written
     rows = [row for run in runs for row in evaluate_run(run, protection)]
-    paths = [write_csv(rows, Path(out_dir) / "returns.csv"), *plot_violins(rows, out_dir)]
+    written.append(write_csv(rows, Path(out_dir) / "returns.csv"))
+    paths = [written[-1], *plot_violins(rows, out_dir, written=written)]
     return rows, paths

@@ -33,6 +33,8 @@ from imitation.util import logger as imit_logger
 from imitation.util.networks import training
 from stable_baselines3 import PPO
 
+from swarm_interface.atomic import atomic_write_text
+
 from .config import TrainConfig
 from .demonstrations import Demonstrations
 from .networks import discriminator
@@ -242,4 +244,4 @@ def write_demonstration_info(files: RunFiles, demos: Demonstrations) -> None:
     info = {"source": demos.source, "names": list(demos.names), "returns": list(demos.returns),
             "seeds": list(demos.seeds), "rollouts": len(demos.returns), "transitions": demos.n_transitions,
             "horizon_seconds": demos.horizon, "horizon_notes": list(demos.notes)}
-    files.demonstrations.write_text(json.dumps(info, indent=2) + "\n")
+    atomic_write_text(files.demonstrations, json.dumps(info, indent=2) + "\n")

@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 import torch as th
 
+from swarm_interface.atomic import atomic_open
 from swarm_robot.observation_sets import OBSERVATIONS
 from swarm_robot.robot_model import ACTION_HIGH, ACTION_LOW
 
@@ -247,7 +248,7 @@ def write_csv(results: Sequence[Learnability], path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fields = [f.name for f in dataclasses.fields(Learnability)]
-    with open(path, "w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(fields)
         for r in results:

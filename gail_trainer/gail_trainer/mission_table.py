@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarm_interface.atomic import atomic_write_text
 from swarm_robot.missions import MISSIONS
 
 
@@ -109,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{mission}: trained in {wall / 60:.1f} min", flush=True)
     rows, paths = evaluate_runs([Path(args.out) / m for m in missions], args.out)
     text = table(rows, demos, seconds)
-    (Path(args.out) / "table.md").write_text(text + "\n")
+    atomic_write_text(Path(args.out) / "table.md", text + "\n")
     print(text)
     for p in paths:
         print(f"wrote {p}")

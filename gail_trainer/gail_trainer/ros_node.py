@@ -15,6 +15,7 @@ from rclpy.executors import ExternalShutdownException
 from .config import add_config_arguments, config_from_args, explicit_fields
 from .demonstrations import fit_to_demonstrations
 from .lockstep_client import NODE_NAME
+from .run_files import RunFiles, failure_line
 from .train import train
 
 
@@ -38,4 +39,7 @@ def main(args=None) -> int:
             train(cfg, overwrite=ns.overwrite)
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
+    except OSError as exc:  # a failed write (a full disk): one line, the run stays resumable
+        print(f"{NODE_NAME}: {failure_line(RunFiles(cfg.out), exc)}", file=sys.stderr)
+        return 1
     return 0

@@ -13,7 +13,13 @@ Layout of ``runs/NAME/``::
 
 A checkpoint is written with every snapshot; ``latest.json`` is replaced
 atomically after the checkpoint's files are complete, so an interruption at any
-moment leaves the previous checkpoint usable.
+moment leaves the previous checkpoint usable. Every file of the run is written
+atomically (:mod:`swarm_interface.atomic`: a temporary beside it, fsynced, then
+renamed into place; ``rounds.csv`` is rewritten whole each round), so a crash or a
+failed write (a full disk) leaves each file complete, old or new; only the
+TensorBoard event files in ``tb/`` are appended. A failed write ends ``swarmgail
+train`` with one line naming the file and the checkpoint the run resumes from
+(:func:`resume_note`).
 
 A checkpoint is taken between rounds (rounds are whole episodes) and holds all
 that the rest of the run depends on, so that a resumed run writes the same
@@ -50,12 +56,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from swarm_interface.atomic import WriteError, atomic_open, atomic_write_text, describe
 
 from .config import TrainConfig
 
@@ -104,9 +111,7 @@ class RunFiles:
 
     def commit_checkpoint(self, round_: int) -> None:
         """Point ``latest.json`` at round ``round_``'s (complete) checkpoint and drop older ones."""
-        tmp = self.latest.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"round": round_, "dir": self.checkpoint_dir(round_).name}) + "\n")
-        os.replace(tmp, self.latest)
+        atomic_write_text(self.latest, json.dumps({"round": round_, "dir": self.checkpoint_dir(round_).name}) + "\n")
         for old in self.checkpoints.glob("round_*"):
             if old.name != self.checkpoint_dir(round_).name:
                 shutil.rmtree(old, ignore_errors=True)
@@ -136,6 +141,23 @@ def open_run(cfg: TrainConfig, *, overwrite: bool = False) -> RunFiles:
     return files
 
 
+def resume_note(files: RunFiles) -> str:
+    """What an interrupted run kept, for the one line it ends with: the checkpoint the same command resumes from."""
+    try:
+        latest = files.latest_checkpoint()
+    except (OSError, ValueError, KeyError):
+        latest = None
+    if latest is None:
+        return "no checkpoint is complete yet: the same command starts the run over"
+    round_, path = latest
+    return f"the run is resumable from round {round_} ({path}): run the same command again"
+
+
+def failure_line(files: RunFiles, exc: OSError) -> str:
+    """``error: no space left on device writing runs/x/...; the run is resumable from round 2 (...)...``."""
+    return f"error: {describe(exc)}; {resume_note(files)}"
+
+
 def snapshot_rounds(rounds: int, snapshots: int) -> list[int]:
     """The rounds (1-based counts of finished rounds) after which snapshots 1..S are taken.
 
@@ -149,6 +171,10 @@ def snapshot_rounds(rounds: int, snapshots: int) -> list[int]:
 class RoundLog:
     """Per-round metrics to ``rounds.csv`` and TensorBoard (``tb/``), continued across resumes.
 
+    The CSV is rewritten whole (atomically) after every round, so it always holds complete
+    rows; a failed TensorBoard write is raised as a :class:`~swarm_interface.atomic.WriteError`
+    naming ``tb/``.
+
     Args:
         files: the run directory.
         columns: CSV columns after ``round``.
@@ -161,28 +187,44 @@ class RoundLog:
 
         self.path = files.rounds_csv
         self.columns = ["round", *columns]
-        rows = []
+        self._rows: list[dict] = []
         if start_round and self.path.is_file():
             with open(self.path, newline="") as fh:
-                rows = [r for r in csv.DictReader(fh) if int(r["round"]) < start_round]
-        with open(self.path, "w", newline="") as fh:
+                self._rows = [r for r in csv.DictReader(fh) if int(r["round"]) < start_round]
+        self._write_csv()
+        self._tb_dir = files.tensorboard
+        try:
+            self._tb = SummaryWriter(str(files.tensorboard), purge_step=None)
+        except OSError as exc:
+            raise WriteError.of(exc, self._tb_dir) from exc
+
+    def _write_csv(self) -> None:
+        with atomic_open(self.path, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=self.columns)
             writer.writeheader()
-            writer.writerows(rows)
-        self._tb = SummaryWriter(str(files.tensorboard), purge_step=None)
+            writer.writerows(self._rows)
 
     def write(self, round_: int, values: Mapping[str, float], *, step: int) -> None:
-        """Append round ``round_`` (0-based) and log the values to TensorBoard at ``step`` (timesteps)."""
-        with open(self.path, "a", newline="") as fh:
-            csv.DictWriter(fh, fieldnames=self.columns).writerow(
-                {"round": round_, **{k: _fmt(values.get(k)) for k in self.columns[1:]}})
-        for k, v in values.items():
-            if v is not None and np.isfinite(v):
-                self._tb.add_scalar(k.replace("_", "/", 1) if "_" in k else k, float(v), step)
-        self._tb.flush()
+        """Add round ``round_`` (0-based) to the CSV and log the values to TensorBoard at ``step`` (timesteps)."""
+        self._rows.append({"round": round_, **{k: _fmt(values.get(k)) for k in self.columns[1:]}})
+        try:
+            self._write_csv()
+        except BaseException:
+            self._rows.pop()
+            raise
+        try:
+            for k, v in values.items():
+                if v is not None and np.isfinite(v):
+                    self._tb.add_scalar(k.replace("_", "/", 1) if "_" in k else k, float(v), step)
+            self._tb.flush()
+        except OSError as exc:
+            raise WriteError.of(exc, self._tb_dir) from exc
 
     def close(self) -> None:
-        self._tb.close()
+        try:
+            self._tb.close()
+        except OSError as exc:
+            raise WriteError.of(exc, self._tb_dir) from exc
 
 
 def _fmt(v) -> str:

@@ -4,10 +4,14 @@ Both runs are a sequence of ``cfg.rounds`` rounds; a round collects
 ``cfg.rollout_episodes`` episodes of every env and updates the policy once (GAIL
 also updates its discriminator). :class:`RoundRunner` takes the snapshots on the
 schedule of :func:`~gail_trainer.run_files.snapshot_rounds`, writes a checkpoint
-with each, and on a restart resumes at the newest checkpoint.
+with each, and on a restart resumes at the newest checkpoint. Every file is written
+atomically (:mod:`swarm_interface.atomic`): a failed write (a full disk) raises a
+:class:`~swarm_interface.atomic.WriteError` naming the file and leaves the newest
+complete checkpoint as it was, so the same command resumes from it.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import random
@@ -19,6 +23,8 @@ import numpy as np
 import torch as th
 from stable_baselines3 import PPO
 from tqdm import tqdm
+
+from swarm_interface.atomic import atomic_open, atomic_path
 
 from .config import TrainConfig
 from .export import export_policy
@@ -130,11 +136,15 @@ class RoundRunner:
         return self._resume.get("extra", {})
 
     def checkpoint(self, round_: int) -> None:
+        """Write round ``round_``'s checkpoint (each file atomically), then make it the newest."""
         path = self.files.checkpoint_dir(round_)
         path.mkdir(parents=True, exist_ok=True)
-        self.model.save(path / "ppo.zip")
-        th.save({"format": CHECKPOINT_FORMAT, "round": round_, "elapsed": self.elapsed, "rng": rng_state(self.model),
-                 "env": self.env.run_state(), "extra": self.extra_state()}, path / "trainer.pt")
+        with atomic_path(path / "ppo.zip") as tmp:
+            self.model.save(tmp)
+        # to a file object: torch.save to a path reports a failed write as a RuntimeError without errno
+        with atomic_open(path / "trainer.pt", "wb") as fh:
+            th.save({"format": CHECKPOINT_FORMAT, "round": round_, "elapsed": self.elapsed,
+                     "rng": rng_state(self.model), "env": self.env.run_state(), "extra": self.extra_state()}, fh)
         self.files.commit_checkpoint(round_)
 
     def _continue(self) -> None:
@@ -188,9 +198,13 @@ class RoundRunner:
                 bar.update(1)
                 bar.set_postfix({k: f"{metrics[k]:.3g}" for k in ("mission_return_mean", "disc_acc")
                                  if metrics.get(k) is not None})
-        finally:
+        except BaseException:
             bar.close()
-            log.close()
+            with contextlib.suppress(OSError):  # the error in flight is the one to report
+                log.close()
+            raise
+        bar.close()
+        log.close()
         final = self.files.snapshot(len(self.schedule))
         meta = json.loads(final.with_suffix(".json").read_text())["metadata"]
         return export_policy(self.model.policy, files.policy, meta)

@@ -3,7 +3,9 @@
 Every policy is evaluated ``eval_episodes`` (5) times in simulation from its exported
 files (numpy runtime). Writes ``OUT/returns.csv`` and per mission
 ``OUT/returns_<mission>.png`` plus ``OUT/returns.png`` (all missions), coloured by
-demonstration source like the paper's figure.
+demonstration source like the paper's figure. Each file is written atomically; a failed
+write (a full disk) ends the command with exit status 1 and one line naming the file, the
+error and the files written in full before it.
 """
 from __future__ import annotations
 
@@ -24,12 +26,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from gail_trainer.evaluation import evaluate_runs
+    from swarm_interface.atomic import WriteError, describe
+
+    written: list = []
+
+    def failed(exc: OSError) -> int:
+        kept = (f"written in full before it: {', '.join(str(p) for p in written)}" if written
+                else "nothing was written")
+        print(f"swarmgail evaluate: error: {describe(exc)}; {kept}", file=sys.stderr)
+        return 1
 
     try:
-        rows, paths = evaluate_runs(args.runs, args.out, args.protection)
+        rows, paths = evaluate_runs(args.runs, args.out, args.protection, written=written)
+    except WriteError as exc:
+        return failed(exc)
     except (FileNotFoundError, ValueError) as exc:
         print(f"swarmgail evaluate: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:  # creating OUT
+        return failed(exc)
     table = defaultdict(list)
     for r in rows:
         table[(r.mission, r.source, r.run, r.stage)].append(r.ret)

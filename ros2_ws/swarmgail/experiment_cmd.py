@@ -10,6 +10,10 @@ Examples::
 Rerunning the same command resumes an interrupted grid: finished jobs are skipped and
 a half-finished run resumes from its checkpoint. Writes ``OUT/REPORT.md`` (see
 ``gail_trainer.experiment.report``); ``--report-only`` rewrites it from what has run.
+Every file is written atomically. A job that cannot write a file (a full disk) stops the
+session: the running jobs are cancelled and the command exits 1 with one line naming the
+job, the file and the error, and how many jobs' records are kept; the jobs without a
+record run again on the next session.
 """
 from __future__ import annotations
 
@@ -57,12 +61,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a markdown file the report includes after its header")
 
 
+def _kept(spec) -> str:
+    """The job records on disk, for the one line of a failed write."""
+    from gail_trainer.experiment.engine import done_jobs
+    from gail_trainer.experiment.grid import build_jobs
+
+    jobs = build_jobs(spec)
+    return (f"kept: the records of {done_jobs(jobs, spec.out)} of {len(jobs)} jobs done "
+            f"({Path(spec.out) / 'jobs'}); the same command runs the others")
+
+
 def run(args: argparse.Namespace) -> int:
     from gail_trainer.experiment import run_experiment
-    from gail_trainer.experiment.engine import EngineStartError, ExperimentConflict
+    from gail_trainer.experiment.engine import EngineStartError, ExperimentConflict, JobWriteError
     from gail_trainer.experiment.grid import SOURCES, VARIANTS, ExperimentSpec
     from gail_trainer.experiment.report import write_report
     from gail_trainer.run_files import RunConflict
+    from swarm_interface.atomic import describe
 
     try:
         spec = ExperimentSpec(out=args.out, missions=_names(args.missions, MISSIONS),
@@ -76,7 +91,14 @@ def run(args: argparse.Namespace) -> int:
         if not (Path(args.out) / "experiment.json").is_file():
             print(f"swarmgail experiment: {args.out} holds no experiment (no experiment.json)", file=sys.stderr)
             return 1
-        print(f"wrote {write_report(spec, compare_with=args.compare_with, notes=args.notes)}")
+        try:
+            print(f"wrote {write_report(spec, compare_with=args.compare_with, notes=args.notes)}")
+        except FileNotFoundError as exc:
+            print(f"swarmgail experiment: {exc}", file=sys.stderr)
+            return 1
+        except OSError as exc:
+            print(f"swarmgail experiment: error: {describe(exc)}; {_kept(spec)}", file=sys.stderr)
+            return 1
         return 0
     signal.signal(signal.SIGTERM, _interrupt)  # a batch system's stop ends the session as Ctrl-C does
     try:
@@ -84,6 +106,13 @@ def run(args: argparse.Namespace) -> int:
                                           report=lambda line: print(line, flush=True))
     except (ExperimentConflict, RunConflict, ValueError, EngineStartError) as exc:
         print(f"swarmgail experiment: {exc}", file=sys.stderr)
+        return 1
+    except JobWriteError as exc:
+        print(f"swarmgail experiment: error: {describe(exc.error)} (job {exc.job_id}); {_kept(spec)}",
+              file=sys.stderr)
+        return 1
+    except OSError as exc:  # the driver's own files: experiment.json, engine.jsonl, REPORT.md, scores.csv, plots
+        print(f"swarmgail experiment: error: {describe(exc)}; {_kept(spec)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("swarmgail experiment: interrupted; run the same command again to resume", file=sys.stderr)

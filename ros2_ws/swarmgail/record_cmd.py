@@ -11,7 +11,9 @@ prints the variables it used. Prints its progress (seconds of the bag's clock, m
 ``--progress-period`` seconds. Exit status: 0 a closed bag, 2 bad arguments, 3 nobody
 answered (no ``/swarm/session`` and no ``--mission``), 1 when the recording fails
 otherwise (another mission, a second system in the ROS domain: the bag is then closed
-with what came before).
+with what came before; a full disk or another write error: one line ``error: recording
+stopped: ...`` names the bag, the time and messages kept, and what to do, as
+:meth:`swarm_bags.writer.WriteFailure.line` words it).
 """
 from __future__ import annotations
 
@@ -95,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
         finally:
             rclpy.try_shutdown()
     except BagError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        stopped = "recording stopped: " if recorder is not None and recorder.write_failure is not None else ""
+        print(f"error: {stopped}{exc}", file=sys.stderr)
         if recorder is None:
             return 2
         return EXIT_NO_ANSWER if recorder.nobody_answered else 1

@@ -26,9 +26,11 @@ import socket
 import sys
 import tempfile
 from pathlib import Path
+from urllib.parse import urlencode
 
 from swarm_interface import topics
 from swarm_interface.workspace import ARENA_DIR, BAG_DIR, CONFIG_DIR, MISSION_DIR
+from swarm_ui.access import TOKEN_ENV, new_token, token_from
 from swarmgail.node_params import ConfigError, node_parameters, write_params_file
 from swarmgail.orchestrator import NodeSpec, Supervisor, describe_exit, install_stop_handlers, restore_handlers, watch
 from swarmgail.ros_env import EXPORTED, apply_ros_defaults, describe
@@ -139,6 +141,9 @@ def run(args: argparse.Namespace) -> int:
     try:
         mission, arena_path, arena = check_arguments(args)
         port = None if args.no_ui else ui_port(args.ui_port)
+        # the page's token: SWARM_UI_TOKEN if set (a page then reconnects across restarts), else new for this run;
+        # to the UI node in its environment only (not its parameters: the domain can read those)
+        token = None if port is None else token_from(os.environ) or new_token()
         ui = None if port is None else {"port": port, "bag_dir": str(args.bag_dir.resolve()),
                                         "arena_dir": str(log_dir / "arenas"), "rate_factor": float(args.rate_factor)}
         params = parameters(args, arena_path, mission, ui)
@@ -150,6 +155,8 @@ def run(args: argparse.Namespace) -> int:
 
     env = apply_ros_defaults(dict(os.environ))
     os.environ.update({k: env[k] for k in EXPORTED if k in env})
+    if token is not None:
+        env[TOKEN_ENV] = token
     log_dir.mkdir(parents=True, exist_ok=True)
     params_file = write_params_file(params, log_dir / "params.yaml")
     specs = NODES if port is None else (*NODES, UI_NODE)
@@ -159,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
     failed, taken = None, False
     try:
         supervisor.start()
-        page = "" if port is None else f"; open http://127.0.0.1:{port}/"
+        page = "" if token is None else f"; open http://127.0.0.1:{port}/?{urlencode({'token': token})}"
         print(f"swarmgail sim: mission {mission}, {args.robots} robots, seed {args.seed}, "
               f"rate factor {args.rate_factor or 'unbounded'}; {describe(env)}{page}", flush=True)
         if supervisor.reclaimed:

@@ -15,7 +15,9 @@ option that contradicts a bag, or bags that contradict each other, are refused.
 and the loopback-only FastDDS profile of :mod:`swarmgail.ros_env`, in the user's
 ROS_DOMAIN_ID); it exits 1 when nodes of their names already run in the domain, and the
 nodes die with the trainer. Every option is a field of ``gail_trainer.config.TrainConfig``, saved in
-``runs/NAME/config.json``.
+``runs/NAME/config.json``. A failed write (a full disk) ends the command with exit status 1 and one
+line naming the file, the error and the checkpoint the run is resumable from; every file of the run
+is written atomically, so none is left half-written.
 """
 from __future__ import annotations
 
@@ -26,7 +28,8 @@ import sys
 
 from gail_trainer.config import add_config_arguments, config_from_args, explicit_fields
 from gail_trainer.demonstrations import fit_to_demonstrations
-from gail_trainer.run_files import RunConflict
+from gail_trainer.run_files import RunConflict, RunFiles, failure_line
+from swarm_interface.atomic import WriteError
 from swarm_interface.workspace import REPO_ROOT
 
 
@@ -84,8 +87,14 @@ def run(args: argparse.Namespace) -> int:
             cfg.sim_nodes = tuple(names)
         try:
             policy = train(cfg, overwrite=args.overwrite, progress=not args.no_progress)
+        except WriteError as exc:
+            print(f"swarmgail train {cfg.algo}: {failure_line(RunFiles(cfg.out), exc)}", file=sys.stderr)
+            return 1
         except (RunConflict, FileNotFoundError, ValueError, TimeoutError) as exc:
             print(f"swarmgail train {cfg.algo}: {exc}", file=sys.stderr)
+            return 1
+        except OSError as exc:  # a writer outside swarm_interface.atomic (TensorBoard's, a bag's)
+            print(f"swarmgail train {cfg.algo}: {failure_line(RunFiles(cfg.out), exc)}", file=sys.stderr)
             return 1
     print(f"final policy: {_shown(policy)}")
     return 0

@@ -16,6 +16,7 @@ the rollouts of :mod:`swarm_bags.trajectories` count it.
 """
 from __future__ import annotations
 
+import shlex
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -72,6 +73,9 @@ class BagInfo:
     topics: list[TopicSummary] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    recoverable: bool = False
+    """The file is not a complete, closed bag but holds messages: ``swarmgail bag recover`` rewrites it
+    with its ``message_count`` messages over ``duration_s`` (every message read here)."""
 
 
 def _gaps(name: str, times: np.ndarray, start: float, end: float) -> list[str]:
@@ -170,6 +174,7 @@ def summarize(bag: Bag, *, mission: str | None = None) -> BagInfo:
         seed=session.seed if session else None, clock=session.clock if session else None,
         return_=float(sum(float(m.decode().data) for m in rewards)) if rewards else None,
         reward_count=len(rewards), problems=list(bag.problems),
+        recoverable=bool(bag.problems) and bool(bag.scan.channels),
     )
     for name in sorted(counts):
         ts = np.asarray(times[name])
@@ -238,6 +243,10 @@ def format_info(info: BagInfo) -> str:
         lines.append(f"  {t.name:<{width}}  {t.type:<{twidth}}  {t.count:7d}  {rate}")
     lines.append("problems:" + ("" if info.problems else " none"))
     lines.extend(f"  - {p}" for p in info.problems)
+    if info.recoverable:
+        lines.append(f"recover:   `swarmgail bag recover {shlex.quote(str(info.path))}` restores "
+                     f"{info.message_count} messages ({info.duration_s:.2f} s) into a closed, indexed bag "
+                     "with metadata.yaml")
     if info.warnings:
         lines.append("warnings:")
         lines.extend(f"  - {w}" for w in info.warnings)

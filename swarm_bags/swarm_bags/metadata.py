@@ -153,15 +153,31 @@ def dump_metadata(info: dict[str, Any]) -> str:
     return yaml.safe_dump(info, default_flow_style=False, sort_keys=False)
 
 
-def write_metadata(bag_dir: str | Path, info: dict[str, Any]) -> Path:
-    """Write ``metadata.yaml`` atomically (temporary file, fsync, rename); returns its path."""
-    path = Path(bag_dir) / METADATA_FILE
-    tmp = path.with_name(METADATA_FILE + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(yaml.safe_dump({"rosbag2_bagfile_information": info}, default_flow_style=False, sort_keys=False))
+def write_synced(path: Path, data: bytes) -> None:
+    """Write the file ``path`` and fsync it (the seam where the tests fill the disk)."""
+    with open(path, "wb") as f:
+        f.write(data)
         f.flush()
         os.fsync(f.fileno())
-    os.replace(tmp, path)
+
+
+def write_metadata(bag_dir: str | Path, info: dict[str, Any]) -> Path:
+    """Write ``metadata.yaml`` atomically (temporary file, fsync, rename); returns its path.
+
+    On OSError (a full disk) the temporary file is removed and any earlier metadata.yaml left as it was.
+    """
+    path = Path(bag_dir) / METADATA_FILE
+    tmp = path.with_name(METADATA_FILE + ".tmp")
+    text = yaml.safe_dump({"rosbag2_bagfile_information": info}, default_flow_style=False, sort_keys=False)
+    try:
+        write_synced(tmp, text.encode())
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise
     return path
 
 

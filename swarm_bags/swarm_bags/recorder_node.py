@@ -27,6 +27,13 @@ A second system in the domain stops the recording with :attr:`BagRecorder.error`
 is closed with what came before): ``/clock`` stepping back, or ``/swarm/session`` from two
 orchestrators (:mod:`swarm_interface.domain`).
 
+A write error (a full disk, an I/O error) stops the recording too: the :class:`BagWriter`
+closes the bag with what was on disk (or leaves it for ``swarmgail bag recover``), the
+recorder takes no more messages and :attr:`BagRecorder.error` is the failure's one line
+(:meth:`~swarm_bags.writer.WriteFailure.line`: the bag, the time and messages kept, what
+to do), :attr:`BagRecorder.write_failure` the details. Nothing raises out of a callback, so
+the process (a UI node, the simulator beside it) goes on.
+
 Start-up: the recording starts once the session is known, either given (``session``)
 or received on the latched ``/swarm/session`` (then ``fallback_session`` is used if
 nothing arrives within ``session_timeout`` seconds of wall time), and the time base is
@@ -55,11 +62,11 @@ from swarm_interface.ros_messages import header_stamp_from_cdr
 from swarm_interface.tap import TAP_WAIT, Tap, spin_once_with_tap
 
 from .discovery import plan_subscription
-from .errors import BagError
+from .errors import BagError, BagWriteError
 from .metadata import SESSION_KEY, qos_profile, qos_to_dict
 from .session import Session
 from .timebase import SimTimeStamper, choose_clock
-from .writer import CHUNK_SIZE, FLUSH_PERIOD, BagWriter
+from .writer import CHUNK_SIZE, FLUSH_PERIOD, BagWriter, WriteFailure
 
 DEPTH = 1000
 """History depth of the recorder's subscriptions (messages queued while it writes)."""
@@ -118,6 +125,8 @@ class BagRecorder(Node):
         self.session: Session | None = None
         self.writer: BagWriter | None = None
         self.error: str | None = None
+        self.write_failure: WriteFailure | None = None
+        """Set when writing the bag failed (the recording then stopped); :attr:`error` is its line."""
         self.nobody_answered = False
         """Whether it failed because nothing published a session (no system to record)."""
         self.finished = False
@@ -192,6 +201,23 @@ class BagRecorder(Node):
             self.nobody_answered = nobody
         self.finished = True
 
+    def _write_failed(self, exc: BagWriteError) -> None:
+        """Writing failed: the writer closed the bag with what was on disk; stop with its line."""
+        if self.write_failure is None:
+            self.write_failure = exc.failure
+            line = exc.failure.line()
+            self.error = line if self.error is None else f"{self.error}; then {line}"
+        self.finished = True
+
+    def _write(self, topic: str, data: bytes, log_ns: int, publish_ns: int | None) -> None:
+        """Write one message; none once writing failed or the bag is closed."""
+        if self.writer.closed:
+            return
+        try:
+            self.writer.write(topic, data, log_ns, publish_ns)
+        except BagWriteError as exc:
+            self._write_failed(exc)
+
     # ----------------------------------------------------------- discovery
 
     def _discover(self) -> None:
@@ -226,8 +252,13 @@ class BagRecorder(Node):
                 cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, with_info=True)
 
     def _add_topic(self, topic: str) -> None:
+        if self.writer.closed:
+            return
         msgtype, profiles = self._topic_info[topic]
-        self.writer.add_topic(topic, msgtype, qos_profiles=profiles)
+        try:
+            self.writer.add_topic(topic, msgtype, qos_profiles=profiles)
+        except BagWriteError as exc:
+            self._write_failed(exc)
 
     def matched(self) -> bool:
         """Every wanted topic is subscribed (or skipped) and each subscription has a matched publisher."""
@@ -283,13 +314,13 @@ class BagRecorder(Node):
         if self.session.clock == "sim":
             self._write_sim(self._sim.take((topic, data), received, own))
         else:
-            self.writer.write(topic, data, received, int(info["source_timestamp"]))
+            self._write(topic, data, received, int(info["source_timestamp"]))
             self._check_duration(received)
 
     def _write_sim(self, stamped: Iterable[tuple[tuple[str, bytes], int]]) -> None:
         """Write ((topic, data), stamp) pairs of :attr:`_sim`, logged and published at the stamp."""
         for (topic, data), stamp in stamped:
-            self.writer.write(topic, data, stamp, stamp)
+            self._write(topic, data, stamp, stamp)
             self._check_duration(stamp)
 
     def _check_duration(self, stamp: int) -> None:
@@ -301,9 +332,12 @@ class BagRecorder(Node):
     def _tick(self) -> None:
         if self.writer is None and not self.finished:
             self._maybe_start()
-        if self.writer is not None:
+        if self.writer is not None and not self.writer.closed:
             self._write_sim(self._sim.expire(time.time_ns()))
-            self.writer.maybe_flush()
+            try:
+                self.writer.maybe_flush()
+            except BagWriteError as exc:
+                self._write_failed(exc)
             if self.session.clock == "wall":
                 self._check_duration(time.time_ns())
             elif self._sim.latest_clock is not None:
@@ -347,15 +381,26 @@ class BagRecorder(Node):
         now = self._sim.latest_clock if sim else time.time_ns()
         start = min([now, *(s for _, _, s, _ in stamped)])
         self._start_ns = self._sim.start_ns = start
-        self.writer = BagWriter(self.out, **self._writer_options)
-        self.writer.set_custom_data(SESSION_KEY, self.session.to_json())
-        self.writer.add_topic(T.SESSION, T.STRING, qos_profiles=[qos_profile(durability="transient_local", depth=1)])
-        self.writer.write(T.SESSION, serialize_message(String(data=self.session.to_json())), start)
-        for topic in self._topic_info:
-            self._add_topic(topic)
-        for topic, data, stamp, publish in stamped:
-            self.writer.write(topic, data, stamp, publish)
-        self.writer.flush()
+        try:
+            self.writer = BagWriter(self.out, **self._writer_options)
+        except BagError as exc:  # cannot create the bag: nothing recorded
+            self._fail(str(exc))
+            return
+        try:
+            self.writer.set_custom_data(SESSION_KEY, self.session.to_json())
+            self.writer.add_topic(T.SESSION, T.STRING,
+                                  qos_profiles=[qos_profile(durability="transient_local", depth=1)])
+            self.writer.write(T.SESSION, serialize_message(String(data=self.session.to_json())), start)
+            for topic in self._topic_info:
+                self._add_topic(topic)
+            for topic, data, stamp, publish in stamped:
+                self._write(topic, data, stamp, publish)
+            if not self.writer.closed:
+                self.writer.flush()
+        except BagWriteError as exc:
+            self._write_failed(exc)
+        if self.writer.closed:
+            return
         self.get_logger().info(f"recording {self.session.mission} ({self.session.n_robots} robots, {clock} clock) "
                                f"into {self.out}")
 
@@ -374,12 +419,20 @@ class BagRecorder(Node):
         return f"{seconds:.1f} s, {self.writer.message_count} messages, {format_size(self.writer.size)}"
 
     def close(self) -> dict[str, Any] | None:
-        """Close the bag (summary, index, metadata.yaml); returns its metadata, None if it never started."""
+        """Close the bag (summary, index, metadata.yaml); returns its metadata, None if it never started.
+
+        After a write error (then or before) the metadata is that of what the bag kept, and
+        :attr:`error` says so.
+        """
         if self.writer is None:
             return None
         if not self.writer.closed:
             self._write_sim(self._sim.release())
-        return self.writer.close()
+        try:
+            return self.writer.close()
+        except BagWriteError as exc:
+            self._write_failed(exc)
+            return self.writer.metadata()
 
 
 class ProgressTicker:
@@ -405,7 +458,8 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
     is called every ``progress_period`` wall seconds with :meth:`BagRecorder.progress`.
     With its own executor each turn lasts at least :data:`DRAIN_PERIOD` wall seconds; a given
     executor is spun without pause (its other nodes may not wait).
-    Raises :class:`BagError` when the recorder failed or was stopped before it started.
+    Raises :class:`BagError` when the recorder failed (a write error too: then
+    :attr:`BagRecorder.write_failure` says what the bag kept) or was stopped before it started.
     """
     import signal
 
@@ -431,7 +485,7 @@ def spin_recorder(recorder: BagRecorder, executor=None, *, grace: float = 0.3,
             turn()
             ticker.tick(recorder.progress)
         end = time.monotonic() + grace
-        while recorder.started and time.monotonic() < end:
+        while recorder.started and recorder.write_failure is None and time.monotonic() < end:
             turn()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

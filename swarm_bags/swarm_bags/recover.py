@@ -5,7 +5,9 @@ in any order, of a file without summary, footer or metadata.yaml, truncated or w
 damaged chunks) is rewritten into a fresh MCAP file with summary and indexes, and
 metadata.yaml is regenerated (session included in ``custom_data``). The original
 file is never deleted: it is kept beside the new one as ``<file>.damaged``
-(ignored by rosbag2 tools, which read the files metadata.yaml lists).
+(ignored by rosbag2 tools, which read the files metadata.yaml lists). The disk reserve a killed
+recorder left (:data:`~swarm_bags.writer.RESERVE_FILE`) is removed. A recovery that does not fit
+on the disk changes nothing and says so.
 """
 from __future__ import annotations
 
@@ -14,10 +16,10 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import BagError
+from .errors import BagError, BagWriteError
 from .metadata import METADATA_FILE, SESSION_KEY
 from .reader import DAMAGED_SUFFIX, read_bag
-from .writer import BagWriter
+from .writer import RESERVE_FILE, BagWriter
 
 
 @dataclass(frozen=True)
@@ -72,7 +74,11 @@ def recover_bag(path: str | Path, *, force: bool = False) -> RecoveryReport:
     tmp_dir = bag.path.parent / f".{bag.path.name}.recovering"
     if tmp_dir.exists():
         shutil.rmtree(tmp_dir)
-    writer = BagWriter(tmp_dir, file_name=bag.file_path.name, flush_period=3600.0)
+    try:
+        writer = BagWriter(tmp_dir, file_name=bag.file_path.name, flush_period=3600.0)
+    except BagError as exc:
+        why = str(exc).removesuffix("; nothing was recorded")
+        raise BagError(f"{bag.name}: cannot write the recovered copy beside it ({why}); nothing was changed") from None
     try:
         for ch in sorted(bag.scan.channels.values(), key=lambda c: c.id):
             if ch.msgtype:
@@ -86,6 +92,12 @@ def recover_bag(path: str | Path, *, force: bool = False) -> RecoveryReport:
         for m in bag.messages:
             writer.write(m.topic, m.data, m.log_time, m.publish_time)
         writer.close()
+    except BagWriteError as exc:
+        shutil.rmtree(tmp_dir, ignore_errors=True)
+        from .info import format_size
+
+        raise BagError(f"{bag.name}: {exc.failure.error} writing the recovered copy beside it; nothing was changed "
+                       f"(it needs about {format_size(bag.scan.size)} free)") from None
     except BaseException:
         shutil.rmtree(tmp_dir, ignore_errors=True)
         raise
@@ -97,6 +109,7 @@ def recover_bag(path: str | Path, *, force: bool = False) -> RecoveryReport:
         os.replace(old_meta, _free_name(old_meta.with_name(METADATA_FILE + DAMAGED_SUFFIX)))
     os.replace(tmp_dir / METADATA_FILE, old_meta)
     shutil.rmtree(tmp_dir, ignore_errors=True)
+    (bag.path / RESERVE_FILE).unlink(missing_ok=True)  # left by a recorder that was killed
     return RecoveryReport(path=bag.path, recovered=True, messages=len(bag.messages), topics=n_topics,
                           problems_before=tuple(bag.problems), backup=backup,
                           lost_chunks=sum("chunk" in d for d in bag.scan.damaged), orphans=bag.scan.orphans)

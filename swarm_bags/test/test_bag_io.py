@@ -93,7 +93,8 @@ def test_truncated_mcap_is_reported_and_recovered_up_to_the_cut(tmp_path):
     make_bag(tmp_path / "t", steps=40)
     full = read_bag(tmp_path / "t")
     data = full.file_path.read_bytes()
-    full.file_path.write_bytes(data[: len(data) // 2])
+    middle = full.scan.chunk_offsets[len(full.scan.chunk_offsets) // 2]
+    full.file_path.write_bytes(data[: middle + 40])  # cut inside the middle chunk
     one_line(bag_info(tmp_path / "t").problems[0], "truncated")
     part = read_bag(tmp_path / "t")
     assert 0 < len(part.messages) < len(full.messages)

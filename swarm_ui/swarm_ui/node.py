@@ -26,11 +26,17 @@ on the page), ``bag_dir`` (where page recordings go),
 ``sim_node``, ``behaviors_node``, ``aggregator_node`` (names of the nodes it drives),
 ``pose_array_topic`` ("" = every robot's pose topic; else one geometry_msgs/PoseArray of all
 robots, such as the simulator's ``/swarm/poses``).
+
+Access (:mod:`swarm_ui.access`): the page's WebSocket needs the run's token, which is the
+environment variable ``SWARM_UI_TOKEN`` (``swarmgail sim`` sets it and prints the URL with it)
+or else one the node makes, logging the whole URL to open; the token is no ROS parameter, which
+any process in the domain could read. A request from a foreign ``Host`` or ``Origin`` is refused.
 """
 from __future__ import annotations
 
 import json
 import math
+import os
 import queue
 import sys
 import tempfile
@@ -56,6 +62,7 @@ from swarm_interface.ros_messages import pose_stamped_of, quaternion_to_yaw, rob
 from swarm_interface.spin import run_node
 from swarm_robot.arena import Arena, load_arena
 from swarm_ui import actions
+from swarm_ui.access import TOKEN_ENV, token_from
 from swarm_ui.actions import ActionError
 from swarm_ui.markers import MARKER_TOPIC, scene_markers
 from swarm_ui.page import hello
@@ -136,9 +143,13 @@ class SwarmUiNode(Node):
         if p["marker_rate"] > 0:
             self.create_timer(1.0 / p["marker_rate"], self._publish_markers)
 
+        given = token_from(os.environ)
         self.server = UiServer(host=p["host"], port=p["port"], frame=self._frame, on_action=self._queue_action,
-                               on_connect=self._greet, scene_rate=p["scene_rate"])
-        self.get_logger().info(f"{n} robots; the page is at {self.server.url}")
+                               on_connect=self._greet, scene_rate=p["scene_rate"], token=given,
+                               log=self.get_logger().warning)
+        # a token of our own is shown whole (only this log knows it); one given stays where it came from
+        where = self.server.page_url if given is None else f"{self.server.url} (with the token of {TOKEN_ENV})"
+        self.get_logger().info(f"{n} robots; the page is at {where}")
 
     # ------------------------------------------------------------ topics -> scene
 

@@ -16,6 +16,7 @@ from rclpy.node import Node
 
 from swarm_bags.recorder_node import DRAIN_PERIOD, BagRecorder
 from swarm_bags.session import Session
+from swarm_ui.actions import ActionError
 from swarm_ui.remote import sleep
 
 RECORD_GRACE = 0.3
@@ -59,14 +60,21 @@ class PageRecording:
         self.status = {"name": name, "path": str(out), "state": "starting"}
 
     async def stop(self) -> dict[str, Any] | None:
-        """Take messages in flight for the grace period, then close the bag: its info, or None if it never started."""
+        """Take messages in flight for the grace period, then close the bag: its info, or None if it never started.
+
+        Raises :class:`~swarm_ui.actions.ActionError` with the recorder's one line when writing the bag failed
+        (a full disk: the line says what the bag kept and what to do).
+        """
         recorder = self.recorder
         if recorder is None:
             return None
         end = time.monotonic() + self._grace
-        while recorder.started and time.monotonic() < end:
+        while recorder.started and recorder.write_failure is None and time.monotonic() < end:
             await sleep(self._node, 0.05)
-        return self.close()
+        info = self.close()
+        if recorder.write_failure is not None:
+            raise ActionError("recording", recorder.error or recorder.write_failure.line())
+        return info
 
     def check(self) -> str | None:
         """A periodic look: the recorder's error once it failed (the recording is then closed), else None."""

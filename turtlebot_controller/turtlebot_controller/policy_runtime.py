@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from swarm_interface.atomic import AtomicFiles
 from swarm_robot.observation_sets import observation_of_labels
 
 FORMAT = "swarmgail-policy"
@@ -72,6 +73,8 @@ class MlpPolicy:
         if not self.weights or n_in != 2 or self.action_low.shape != (2,) or self.action_high.shape != (2,):
             raise PolicyFormatError(f"the network must end in 2 outputs with 2 action limits, got {n_in}")
         self._act = ACTIVATIONS[activation]
+        self._layers = [(w.T, b) for w, b in zip(self.weights, self.biases)]
+        """(weight transposed (a view: in-place changes of ``weights`` show), bias) per layer."""
         try:
             observation_of_labels(self.obs_labels)
         except ValueError as exc:
@@ -91,12 +94,10 @@ class MlpPolicy:
         x = np.asarray(obs, dtype=np.float64)
         if x.shape[-1:] != (self.obs_dim,):
             raise ValueError(f"obs must be shaped (..., {self.obs_dim}) ({', '.join(self.obs_labels)}), got {x.shape}")
-        last = len(self.weights) - 1
-        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
-            x = x @ w.T + b
-            if k < last:
-                x = self._act(x)
-        return x
+        *hidden, (w_last, b_last) = self._layers
+        for w_t, b in hidden:
+            x = self._act(x @ w_t + b)
+        return x @ w_last + b_last
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """Deterministic command (..., 2) = (v m/s, w rad/s) for local observations (..., obs_dim)."""
@@ -116,7 +117,10 @@ def policy_files(path: str | Path) -> tuple[Path, Path]:
 def save_policy(path: str | Path, *, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray], activation: str,
                 obs_labels: Sequence[str], action_low: Sequence[float], action_high: Sequence[float],
                 metadata: Mapping | None = None) -> Path:
-    """Write an exported policy (``<stem>.npz`` + ``<stem>.json``); returns the .npz path."""
+    """Write an exported policy (``<stem>.npz`` + ``<stem>.json``); returns the .npz path.
+
+    Atomically (:class:`swarm_interface.atomic.AtomicFiles`): both files are written in full first, then the
+    .json and last the .npz replace the old ones; a failed write leaves the old pair (or no .npz)."""
     policy = MlpPolicy(weights=weights, biases=biases, activation=activation, obs_labels=obs_labels,
                        action_low=action_low, action_high=action_high, metadata=metadata)
     npz, meta = policy_files(path)
@@ -124,13 +128,14 @@ def save_policy(path: str | Path, *, weights: Sequence[np.ndarray], biases: Sequ
     arrays = {}
     for k, (w, b) in enumerate(zip(policy.weights, policy.biases)):
         arrays[f"weight_{k}"], arrays[f"bias_{k}"] = w.astype(np.float32), b.astype(np.float32)
-    with open(npz, "wb") as fh:
-        np.savez(fh, **arrays)
     layout = {"format": FORMAT, "version": VERSION, "obs_labels": list(policy.obs_labels), "action_labels": ["v", "w"],
               "activation": activation, "n_layers": len(policy.weights),
               "action_low": policy.action_low.tolist(), "action_high": policy.action_high.tolist(),
               "metadata": dict(metadata or {})}
-    meta.write_text(json.dumps(layout, indent=2) + "\n")
+    with AtomicFiles() as files:  # the .npz, which readers look for, last
+        files.write_text(meta, json.dumps(layout, indent=2) + "\n")
+        with files.open(npz, "wb") as fh:
+            np.savez(fh, **arrays)
     return npz
 
 

@@ -11,6 +11,8 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+from swarm_interface.atomic import atomic_write_text
+
 from .grid import ExperimentSpec, build_jobs
 
 
@@ -23,7 +25,7 @@ def run_experiment(spec: ExperimentSpec, *, address: str | None = None, num_cpus
     jobs = build_jobs(spec)
     out = Path(spec.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "experiment.json").write_text(json.dumps(
+    atomic_write_text(out / "experiment.json", json.dumps(
         {"spec": spec.to_dict(), "jobs": [{"id": j.id, "kind": j.kind, "deps": list(j.deps), "key": j.key,
                                            "params": j.params} for j in jobs]}, indent=1) + "\n")
     progress = run_jobs(jobs, out, address=address, num_cpus=num_cpus, report=report, interval=interval)

@@ -6,7 +6,12 @@ whose done marker (``OUT/jobs/<id>.json``) exists with the same parameter key is
 not run again, so an interrupted grid resumes by running the same command: the
 jobs that finished are skipped, a half-finished training run resumes from its
 newest checkpoint. A failed job is reported and its dependants are skipped; the
-others go on.
+others go on. A job (or the engine) that cannot write a file (a full disk: a
+:class:`~swarm_interface.atomic.WriteError`, or an ``OSError`` of
+:data:`~swarm_interface.atomic.WRITE_ERRNOS`) stops the session instead: the running
+jobs are cancelled and :class:`JobWriteError` is raised. Every file is written
+atomically, so a job whose marker was not written is not done and runs again in the
+next session (a training run from its newest checkpoint).
 
 ``address`` (or ``RAY_ADDRESS``) connects to a running Ray cluster instead of
 starting a local one; the workers must see the experiment directory at the same
@@ -21,12 +26,22 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from swarm_interface.atomic import atomic_write_text, describe, is_write_error
+
 from .grid import Job
 from .jobs import run_job
 
 
 class ExperimentConflict(RuntimeError):
     """The experiment directory holds a finished job with other parameters."""
+
+
+class JobWriteError(RuntimeError):
+    """A job could not write a file (``error``, naming it); the session stopped, the running jobs cancelled."""
+
+    def __init__(self, job_id: str, error: OSError, progress: Progress):
+        super().__init__(f"job {job_id}: {describe(error)}")
+        self.job_id, self.error, self.progress = job_id, error, progress
 
 
 @dataclass
@@ -72,12 +87,21 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 60:.1f} min" if seconds < 3600 else f"{seconds / 3600:.1f} h"
 
 
+def load_marker(path: Path) -> dict | None:
+    """The JSON of a done-marker file; None if there is none, or not a complete one (the job is not done)."""
+    try:
+        marker = json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
+        return None
+    return marker if isinstance(marker, dict) else None
+
+
 def read_marker(job: Job, out: str | Path) -> dict | None:
     """The done marker of ``job``, or None; raises :class:`ExperimentConflict` if it has another key."""
     path = job.marker(out)
-    if not path.is_file():
+    marker = load_marker(path)
+    if marker is None:
         return None
-    marker = json.loads(path.read_text())
     if marker.get("key") != job.key:
         raise ExperimentConflict(f"{path}: job {job.id} finished with other parameters; use another --out "
                                  f"or delete the experiment directory")
@@ -93,10 +117,22 @@ def execute(job: Job, out: str, runner: Callable[[Job], dict] = run_job) -> dict
               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "pid": os.getpid(), "result": result}
     path = job.marker(out)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(marker, indent=2) + "\n")
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(marker, indent=2) + "\n")
     return marker
+
+
+def done_jobs(jobs: Sequence[Job], out: str | Path) -> int:
+    """How many of ``jobs`` have a complete done marker with their key in ``out``."""
+    return sum(1 for j in jobs if (m := load_marker(j.marker(out))) is not None and m.get("key") == j.key)
+
+
+def append_session(out: str | Path, session: dict) -> None:
+    """Add one engine session to ``out/engine.jsonl`` (the file rewritten atomically: no line is ever cut)."""
+    path = Path(out) / "engine.jsonl"
+    text = path.read_text() if path.is_file() else ""
+    if text and not text.endswith("\n"):
+        text += "\n"
+    atomic_write_text(path, text + json.dumps(session) + "\n")
 
 
 def job_rounds(job: Job) -> int | None:
@@ -175,6 +211,8 @@ def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None
         retries: Ray's retries of a job whose worker died (the retry resumes from the checkpoint).
         report: where the progress lines go.
         interval: seconds between progress lines while nothing finishes.
+
+    Raises :class:`JobWriteError` when a job could not write a file (see the module docstring).
     """
     import ray
 
@@ -198,6 +236,7 @@ def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None
     failed: set[str] = set()
     waiting = [j for j in jobs if j.id not in done]
     last = 0.0
+    completed = False
     try:
         slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
         while waiting or pending:
@@ -227,6 +266,9 @@ def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None
                 except Exception as exc:  # the job's own error, or its worker died
                     failed.add(job.id)
                     progress.failed += 1
+                    cause = getattr(exc, "cause", None) or exc  # a RayTaskError holds the job's exception
+                    if is_write_error(cause):  # a full disk: the other jobs would fail alike
+                        raise JobWriteError(job.id, cause, progress) from exc
                     report(f"job {job.id} failed: {type(exc).__name__}: {str(exc).strip().splitlines()[-3:]}")
                 else:
                     done.add(job.id)
@@ -236,15 +278,21 @@ def run_jobs(jobs: Sequence[Job], out: str | Path, *, address: str | None = None
         progress.running = 0
         progress.eta_seconds = 0.0
         report(progress.line())
-    except KeyboardInterrupt:
-        for ref in pending:
+        completed = True
+    except (KeyboardInterrupt, JobWriteError):
+        for ref in pending:  # cancelled mid-write, they leave complete files: they resume next session
             ray.cancel(ref, force=True)
+        progress.running = 0
         raise
     finally:
         session.update(end=time.time(), done=progress.done, failed=progress.failed)
-        Path(out).mkdir(parents=True, exist_ok=True)
-        with open(Path(out) / "engine.jsonl", "a") as fh:
-            fh.write(json.dumps(session) + "\n")
-        if owned:
-            ray.shutdown()
+        try:
+            Path(out).mkdir(parents=True, exist_ok=True)
+            append_session(out, session)
+        except OSError:
+            if completed:  # else the error in flight is the one to report
+                raise
+        finally:
+            if owned:
+                ray.shutdown()
     return progress

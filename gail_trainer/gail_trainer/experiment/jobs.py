@@ -3,6 +3,8 @@
 Every job is a plain function of its JSON parameters that writes its results into the
 experiment directory; rerunning it is safe: training resumes from the run's newest
 checkpoint (:class:`~gail_trainer.training.RoundRunner`), evaluations are rewritten.
+Every file is written atomically (:mod:`swarm_interface.atomic`); where a job writes
+several, the one the report looks for (the CSV) is written last.
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from feature_aggregator.joint_obs import SWARM
+from swarm_interface.atomic import atomic_open, atomic_path
 
 from ..config import TrainConfig
 from ..sim_backend import episode_seed
@@ -72,10 +75,11 @@ def evaluate_job(run: str) -> dict:
     from ..run_files import RunFiles
 
     rows, rollouts = evaluate_run_rollouts(run)
-    write_csv(rows, Path(run) / EVALUATION_CSV)
     cfg = TrainConfig.load(RunFiles(run).config)
-    np.savez_compressed(Path(run) / FEATURES_NPZ, demonstration=demonstration_features(cfg),
-                        **{stage: r.features for stage, r in rollouts.items()})
+    with atomic_path(Path(run) / FEATURES_NPZ) as tmp:
+        np.savez_compressed(tmp, demonstration=demonstration_features(cfg),
+                            **{stage: r.features for stage, r in rollouts.items()})
+    write_csv(rows, Path(run) / EVALUATION_CSV)
     return {"episodes": len(rows)}
 
 
@@ -89,12 +93,13 @@ def trivial_job(mission: str, out: str, *, episodes: int) -> dict:
     path = Path(out)
     path.mkdir(parents=True, exist_ok=True)
     rollouts = {name: trivial_rollout(name, arena=arena, seeds=trivial_seeds(episodes)) for name in TRIVIAL_POLICIES}
-    with open(path / TRIVIAL_CSV, "w", newline="") as fh:
+    with atomic_path(path / FEATURES_NPZ) as tmp:
+        np.savez_compressed(tmp, **{name: r.features for name, r in rollouts.items()})
+    with atomic_open(path / TRIVIAL_CSV, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(["mission", "policy", "episode", "return"])
         for name, r in rollouts.items():
             writer.writerows([mission, name, k, f"{v:.6g}"] for k, v in enumerate(r.returns))
-    np.savez_compressed(path / FEATURES_NPZ, **{name: r.features for name, r in rollouts.items()})
     return {"episodes": episodes * len(rollouts)}
 
 

@@ -13,6 +13,8 @@ Per (variant, mission, source) cell, from the runs' ``evaluation.csv`` and ``fea
 * the feature distance (:mod:`.feature_distance`) of the final and initial policies
   and of each trivial policy to the demonstrations (mean over runs), with per-feature
   scales from the demonstrations and the mission's trivial rollouts.
+
+Every file is written atomically (:mod:`swarm_interface.atomic`).
 """
 from __future__ import annotations
 
@@ -26,9 +28,11 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import bootstrap
 
+from swarm_interface.atomic import atomic_open, atomic_write_text
 from swarm_robot.missions import MISSIONS
 
-from ..evaluation import EvalRow, plot_violins, read_csv
+from ..evaluation import EvalRow, plot_violins, read_csv, save_figure
+from .engine import load_marker
 from .feature_distance import feature_distance, feature_scales, pooled
 from .grid import ExperimentSpec, Job, build_jobs, cells, run_dir, trivial_dir
 from .jobs import EVALUATION_CSV, FEATURES_NPZ, TRIVIAL_CSV, read_trivial_csv
@@ -208,16 +212,24 @@ def spec_command(spec: ExperimentSpec) -> str:
 
 
 def _engine_sessions(out: Path) -> list[dict]:
+    """The sessions of ``engine.jsonl`` (a line that is not JSON, e.g. left cut by an older engine, is skipped)."""
     path = out / "engine.jsonl"
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    sessions = []
+    for line in path.read_text().splitlines() if path.is_file() else []:
+        try:
+            sessions.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return [s for s in sessions if isinstance(s, dict) and "start" in s]
 
 
 def _job_seconds(out: Path, jobs: Sequence[Job], key: str = "seconds") -> dict[str, list[float]]:
     """Per job kind, the ``key`` (wall ``seconds`` or ``cpu_seconds``) of the finished jobs that recorded it."""
     seconds: dict[str, list[float]] = {}
     for job in jobs:
-        if job.marker(out).is_file():
-            value = json.loads(job.marker(out).read_text()).get(key)
+        marker = load_marker(job.marker(out))
+        if marker is not None and marker.get("key") == job.key:
+            value = marker.get(key)
             if value is not None:
                 seconds.setdefault(job.kind, []).append(float(value))
     return seconds
@@ -338,8 +350,7 @@ def write_report(spec: ExperimentSpec, *, title: str | None = None, compare_with
                   "observation.", ""]
         lines += [f"![{p.stem}](plots/{p.name})" for p in variant_figures]
     lines.append("")
-    path = out / "REPORT.md"
-    path.write_text("\n".join(lines))
+    path = atomic_write_text(out / "REPORT.md", "\n".join(lines))
     write_scores_csv(summaries, out / "scores.csv")
     return path
 
@@ -425,7 +436,7 @@ def comparison_lines(summaries: Sequence[CellSummary], other: Path) -> list[str]
 
 
 def write_scores_csv(summaries: Sequence[CellSummary], path: Path) -> Path:
-    with open(path, "w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["variant", "mission", "source", "runs", "demo_mean", "first_mean", "final_mean", "score",
                     "score_low", "score_high", "trivial_score", "trivial_low", "trivial_high", "baseline",
@@ -478,7 +489,5 @@ def plot_variants(summaries: Sequence[CellSummary], out_dir: Path) -> list[Path]
                       rotation=45)
         ax.set_title(f"{mission.replace('_', ' ')}: final policies", fontsize=9)
         ax.set_ylabel("return")
-        paths.append(out_dir / f"variants_{mission}.png")
-        fig.savefig(paths[-1], dpi=110)
-        plt.close(fig)
+        paths.append(save_figure(fig, out_dir / f"variants_{mission}.png", dpi=110))
     return paths

@@ -17,6 +17,7 @@ from pathlib import Path
 from swarm_bags.rollout import Rollout, rollout_script
 from swarm_behaviors.missions import demo_script
 from swarm_behaviors.script import DemoScript
+from swarm_interface.atomic import atomic_open
 from swarm_robot.arena import Arena, parse_arena
 from turtlebot_controller.policy_runtime import load_policy
 
@@ -91,9 +92,9 @@ def scaled_demo_rollout(mission: str, n_robots: int, episodes: int) -> Rollout:
 
 
 def write_rows(path: Path, rows: Sequence[tuple[str, int, int, float]]) -> Path:
-    """``scaling.csv``: stage, robots, episode, return."""
+    """``scaling.csv``: stage, robots, episode, return (atomically)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["stage", "robots", "episode", "return"])
         w.writerows([stage, n, k, f"{r:.6g}"] for stage, n, k, r in rows)

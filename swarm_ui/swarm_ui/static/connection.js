@@ -4,9 +4,14 @@ import { $, banner, has } from "./dom.js";
 
 const RECONNECT_MS = 1000;
 const LOG_LENGTH = 40;
+// The run's token, from this page's own URL (`/?token=...`, as `swarmgail sim` prints it): the server
+// refuses a WebSocket without it. It goes to this page's own server only.
+const TOKEN = new URLSearchParams(location.search).get("token") || "";
+const TOKEN_QUERY = `token=${encodeURIComponent(TOKEN)}`;
 
 export const connection = {
   ws: null, connected: false, everConnected: false,
+  refused: null,  // the server's reason once it refused this page (then the page stops trying)
   req: 0,
   replies: new Map(),  // req -> { resolve, entry }
 };
@@ -19,9 +24,11 @@ export function connect(messageHandlers) {
 }
 
 function open() {
-  const ws = new WebSocket(`ws://${location.host}/ws`);
+  const ws = new WebSocket(`ws://${location.host}/ws?${TOKEN_QUERY}`);
   connection.ws = ws;
+  let opened = false;
   ws.onopen = () => {
+    opened = true;
     connection.connected = true;
     $("connection").textContent = "connected"; $("connection").className = "up";
     if (connection.everConnected) banner("Reconnected to the simulator.", 4000); else banner("");
@@ -31,10 +38,38 @@ function open() {
   ws.onclose = () => {
     connection.connected = false;
     $("connection").textContent = "reconnecting…"; $("connection").className = "down";
-    banner("Lost the connection to the simulator; reconnecting…");
-    setTimeout(open, RECONNECT_MS);
+    if (opened) {
+      banner("Lost the connection to the simulator; reconnecting…");
+      setTimeout(open, RECONNECT_MS);
+    } else {
+      retryUnlessRefused();
+    }
   };
   ws.onerror = () => {};  // onclose follows and retries
+}
+
+// A WebSocket that did not open: either nothing answers on this address (the simulator is away: try
+// again), or a server answers and refuses this page, HTTP 403 with the reason, which the WebSocket API
+// does not show: asked again by a plain request. A restarted `swarmgail sim` has a new token (unless
+// SWARM_UI_TOKEN keeps one): this page cannot connect to it, says so and stops trying.
+async function retryUnlessRefused() {
+  let reason = null;
+  try {
+    const answer = await fetch(`/ws?${TOKEN_QUERY}`, { cache: "no-store" });
+    if (answer.status === 403) reason = (await answer.text()).trim().replace(/^refused: /, "");
+  } catch (err) {
+    // nothing answers
+  }
+  if (reason === null) {
+    setTimeout(open, RECONNECT_MS);
+    return;
+  }
+  connection.refused = reason;
+  $("connection").textContent = "refused"; $("connection").className = "down";
+  const hint = reason === "wrong token"
+    ? "a restarted simulator has a new token: open the URL it printed"
+    : "open the URL `swarmgail sim` printed, with its ?token=";
+  banner(`The simulator refused this page (${reason}); ${hint}.`);
 }
 
 function receive(msg) {

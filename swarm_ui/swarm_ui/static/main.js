@@ -14,6 +14,7 @@ const app = { stage: "demo", drag: null };
 // The page's state, read-only, for people's tools and the browser tests.
 window.ui = {
   get connected() { return connection.connected; },
+  get refused() { return connection.refused; },
   get ws() { return connection.ws; },
   get config() { return scene.view.config; },
   get client() { return scene.view.config ? scene.view.config.client : null; },
