@@ -1,4 +1,4 @@
-"""The controller: compute time of one control step, age of the input it acts on, CPU share of 10 nodes.
+"""The controller: compute time of one control step; input age and CPU cost of 10 nodes against the simulator.
 
 * ``controller_step_time``: one control step of one robot as the node runs it, in this
   process: the inputs of one 10 Hz period (odometry, a 360-beam scan through the
@@ -6,14 +6,32 @@
   from poses by the simulator's lidar, virtual ground sensor), the exported 64-64 policy,
   the protection layer, and the publication of the Twist through rclpy (no subscriber).
   Median over many steps; the goal is under 1 ms (the baseline).
-* ``controller_input_age``: against the simulator node (10 robots, real time, sensors at
-  10 Hz) with one controller node per robot at 10 Hz on simulated time, the age of the
-  newest input each step acts on (step time minus the newest header stamp; the nodes
-  report it on ``~/status`` once a second): median and 95th percentile over every report.
-  Sensors arrive every 0.1 s, so 0 to 0.1 s is what the rates allow.
-* ``controller_cpu_share``: the CPU time (user + system, /proc) of those 10 controller
-  processes over the same window, in cores; the baseline is the simulator node
-  publishing every topic of the 10 robots in the same window.
+
+The others run the simulator node (10 robots, ``crowd`` arena, real time, sensors at 10 Hz)
+with one controller node per robot at 10 Hz on simulated time, each node its own process,
+once per configuration of :data:`CONFIGS` (``pose_topics``, the baseline: every robot's pose
+from its own PoseStamped topic, the node's default settings; ``pose_array``: every pose from
+the simulator's one ``/swarm/poses`` PoseArray), the configurations alternating
+(``repeats`` rounds), so that a change in the shared machine's load hits each alike:
+
+* ``controller_cpu_per_robot``: the CPU time (user + system, ``/proc/<pid>/stat``) of the 10
+  controller processes per simulated second over the window, divided by 10: the cores one
+  controller needs at 10 Hz in real time (per simulated second, so that a simulator slowed by
+  the machine's load does not make the controllers look cheaper; ``params["rtf"]`` is its
+  real-time factor). The lowest of the repeats (other processes only ever add to it). The
+  baseline configuration's record has the issue's goal, 0.02 cores, as baseline; the other
+  configurations' records have the baseline configuration measured in the same run.
+* ``controller_cpu_share``: the 10 controllers together (cores, same window and repeat),
+  against the simulator node publishing every topic of the 10 robots in the same window.
+* ``controller_input_age_median`` / ``_p95``: the age of the newest input each step acts on
+  (step time minus the newest header stamp; the nodes report it on ``~/status`` once a
+  second), over every report of that repeat. Sensors arrive every 0.1 s, so 0 to 0.1 s is what
+  the rates allow.
+
+``python benchmarks/controller.py --before DIR`` runs the swarm rounds with a second copy of the
+controller package as well (``DIR`` holds its ``turtlebot_controller`` package, put first on
+the nodes' ``PYTHONPATH``), interleaved with the working tree's, and prints the per-robot cores
+of each: a before/after of a code change in one run.
 """
 from __future__ import annotations
 
@@ -26,6 +44,7 @@ from pathlib import Path
 import numpy as np
 from sim_node import cpu_seconds
 
+from swarm_interface import topics
 from swarm_interface.workspace import ARENA_DIR
 
 ROBOTS = 10
@@ -34,6 +53,15 @@ BEAMS = 360
 START_TIMEOUT = 90.0
 SETTLE = 2.0
 """Seconds between the last controller driving and the window (discovery, first status messages)."""
+GOAL_CORES = 0.02
+"""Issue 22, item 7: at most this many cores per controller at 10 Hz on this machine."""
+CONFIGS: dict[str, dict] = {
+    "pose_topics": {},
+    "pose_array": {"pose_array_topic": topics.POSES},
+}
+"""Controller parameters of each configuration, beyond those every one gets (:func:`swarm_run`); the first is
+the baseline (the default settings, one PoseStamped topic per robot)."""
+BASELINE = next(iter(CONFIGS))
 
 
 def trained_size_policy(path: Path) -> None:
@@ -93,8 +121,11 @@ def swarm_run(policy_path: Path, seconds: float, node_params: dict | None = None
     ``node_params`` are added to every controller's parameters (a configuration of :data:`CONFIGS`),
     ``env`` to the processes' environment; ``during(controller_pids)`` (e.g. a profiler) runs in the window
     instead of a sleep of ``seconds``."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
+    from swarm_interface.ros_messages import stamp_to_ns
     from swarm_interface.spin import BackgroundNode
     from swarmgail.node_params import write_params_file
     from swarmgail.orchestrator import NodeSpec, Supervisor
@@ -112,37 +143,61 @@ def swarm_run(policy_path: Path, seconds: float, node_params: dict | None = None
     supervisor = Supervisor(specs, params_file=write_params_file(params, log / "params.yaml"), log_dir=log,
                             env={**os.environ, **(env or {})})
     reports: list[dict] = []
+    clock = [0]
     host = BackgroundNode("controller_swarm_bench")
     for i in range(ROBOTS):
         host.node.create_subscription(String, status_topic(f"/robot_{i}"), lambda m: reports.append(json.loads(m.data)),
                                       100)
+    host.node.create_subscription(Clock, topics.CLOCK, lambda m: clock.__setitem__(0, stamp_to_ns(
+        m.clock.sec, m.clock.nanosec)), QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
     supervisor.start()
     sim, ctls = supervisor.processes[0], supervisor.processes[1:]
     try:
         deadline = time.monotonic() + START_TIMEOUT
-        while len({r["robot"] for r in reports if r["driving"]}) < ROBOTS:
+        while len(driving := {r["robot"] for r in reports if r["driving"]}) < ROBOTS:
             if supervisor.exited() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"the controllers did not all drive (logs in {log})")
+                raise RuntimeError(f"robots {sorted(set(range(ROBOTS)) - driving)} did not drive (logs in {log})")
             time.sleep(0.1)
         time.sleep(SETTLE)
         first = len(reports)
-        w0, c0, s0 = time.monotonic(), [cpu_seconds(p.pid) for p in ctls], cpu_seconds(sim.pid)
+        w0, k0, c0, s0 = time.monotonic(), clock[0], [cpu_seconds(p.pid) for p in ctls], cpu_seconds(sim.pid)
         if during is None:
             time.sleep(seconds)
         else:
             during([p.pid for p in ctls])
-        w1, c1, s1 = time.monotonic(), [cpu_seconds(p.pid) for p in ctls], cpu_seconds(sim.pid)
+        w1, k1, c1, s1 = time.monotonic(), clock[0], [cpu_seconds(p.pid) for p in ctls], cpu_seconds(sim.pid)
         window = [r for r in reports[first:] if r["driving"] and r.get("newest_age") is not None]
         if supervisor.exited() is not None:
-            raise RuntimeError(f"a node exited during the window (logs in {log})")
+            raise RuntimeError(f"{supervisor.exited().name} exited during the window (logs in {log})")
     finally:
         host.close()
         supervisor.stop()
     ages = np.array([r["newest_age"] for r in window])
-    wall = w1 - w0
+    wall, simulated = w1 - w0, (k1 - k0) / 1e9
+    if simulated <= 0:
+        raise RuntimeError(f"the simulator's clock stood still during the window (logs in {log})")
     return {"age_median": float(np.median(ages)), "age_p95": float(np.percentile(ages, 95)), "samples": len(ages),
-            "cpu": (sum(c1) - sum(c0)) / wall, "sim_cpu": (s1 - s0) / wall,
-            "per_robot": [(b - a) / wall for a, b in zip(c0, c1)], "load_average": os.getloadavg()[0]}
+            "cpu": (sum(c1) - sum(c0)) / wall, "sim_cpu": (s1 - s0) / wall, "rtf": simulated / wall,
+            "per_robot": (sum(c1) - sum(c0)) / ROBOTS / simulated, "load_average": os.getloadavg()[0]}
+
+
+def interleaved(policy_path: Path, seconds: float, repeats: int, variants: dict[str, tuple[dict, dict | None]]
+                ) -> dict[str, dict]:
+    """``repeats`` rounds of :func:`swarm_run` over ``variants`` ({name: (node parameters, environment)}), in
+    turn; per variant, the run with the lowest per-robot cores, with ``"repeats"`` (every run's cores)."""
+    best: dict[str, dict] = {}
+    for _ in range(repeats):
+        for name, (node_params, env) in variants.items():
+            try:
+                run = swarm_run(policy_path, seconds, node_params, env=env)
+            except RuntimeError as exc:  # a start that failed on the loaded machine: once more, then give up
+                print(f"   {name}: {exc}; again", flush=True)
+                run = swarm_run(policy_path, seconds, node_params, env=env)
+            seen = best.get(name, {}).get("repeats", []) + [run["per_robot"]]
+            if name not in best or run["per_robot"] < best[name]["per_robot"]:
+                best[name] = run
+            best[name]["repeats"] = seen
+    return best
 
 
 def run(*, quick: bool = False) -> list[dict]:
@@ -150,21 +205,59 @@ def run(*, quick: bool = False) -> list[dict]:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     policy = Path(tempfile.mkdtemp(prefix="controller-policy-")) / "policy"
     trained_size_policy(policy)
-    steps, seconds = (300, 5.0) if quick else (3000, 20.0)
+    steps, seconds, repeats = (300, 5.0, 1) if quick else (3000, 20.0, 3)
     step = step_time(policy, steps)
-    swarm = swarm_run(policy, seconds)
+    swarms = interleaved(policy, seconds, repeats, {name: (p, None) for name, p in CONFIGS.items()})
     base = {"robots_in_swarm": ROBOTS, "lidar": "poses", "protection": True, "scan_beams": BEAMS}
-    timing = {"timing": f"median of {steps} steps"}
-    window = {"control_rate_hz": RATE, "controllers": ROBOTS, "sim_rate_factor": 1.0,
-              "timing": f"{seconds:g} s window, {swarm['samples']} reports"}
-    return [
-        {"benchmark": "controller_step_time", "params": {**base, **timing}, "value": step * 1e3, "unit": "ms",
-         "baseline": "goal", "baseline_value": 1.0, "ratio": step * 1e3},
-        {"benchmark": "controller_input_age_median", "params": window, "value": swarm["age_median"] * 1e3,
-         "unit": "ms", "baseline": "sensor period", "baseline_value": 100.0, "ratio": swarm["age_median"] * 10},
-        {"benchmark": "controller_input_age_p95", "params": window, "value": swarm["age_p95"] * 1e3,
-         "unit": "ms", "baseline": "sensor period", "baseline_value": 100.0, "ratio": swarm["age_p95"] * 10},
-        {"benchmark": "controller_cpu_share", "params": window, "value": swarm["cpu"], "unit": "cores",
-         "baseline": "sim node, same window", "baseline_value": swarm["sim_cpu"],
-         "ratio": swarm["cpu"] / swarm["sim_cpu"] if swarm["sim_cpu"] > 0 else None},
-    ]
+    records = [{"benchmark": "controller_step_time", "params": {**base, "timing": f"median of {steps} steps"},
+                "value": step * 1e3, "unit": "ms", "baseline": "goal", "baseline_value": 1.0, "ratio": step * 1e3}]
+    reference = swarms[BASELINE]["per_robot"]
+    for name, swarm in swarms.items():
+        window = {"config": name, "control_rate_hz": RATE, "controllers": ROBOTS, "sim_rate_factor": 1.0,
+                  "rtf": round(swarm["rtf"], 3), "load_average": round(swarm["load_average"], 2),
+                  "timing": f"lowest of {repeats} interleaved {seconds:g} s windows, {swarm['samples']} reports"}
+        cpu = swarm["per_robot"]
+        if name == BASELINE:
+            against = {"baseline": "goal", "baseline_value": GOAL_CORES, "ratio": cpu / GOAL_CORES}
+        else:
+            against = {"baseline": f"{BASELINE} config, same run", "baseline_value": reference,
+                       "ratio": cpu / reference}
+        records += [
+            {"benchmark": "controller_cpu_per_robot", "params": {**window, **CONFIGS[name], "goal": GOAL_CORES,
+                                                                  "repeats": [round(c, 4) for c in swarm["repeats"]]},
+             "value": cpu, "unit": "cores", **against},
+            {"benchmark": "controller_cpu_share", "params": window, "value": swarm["cpu"], "unit": "cores",
+             "baseline": "sim node, same window", "baseline_value": swarm["sim_cpu"],
+             "ratio": swarm["cpu"] / swarm["sim_cpu"] if swarm["sim_cpu"] > 0 else None},
+            {"benchmark": "controller_input_age_median", "params": window, "value": swarm["age_median"] * 1e3,
+             "unit": "ms", "baseline": "sensor period", "baseline_value": 100.0, "ratio": swarm["age_median"] * 10},
+            {"benchmark": "controller_input_age_p95", "params": window, "value": swarm["age_p95"] * 1e3,
+             "unit": "ms", "baseline": "sensor period", "baseline_value": 100.0, "ratio": swarm["age_p95"] * 10},
+        ]
+    return records
+
+
+if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description="Per-robot controller cores of each configuration, interleaved; "
+                                                 "with --before, also of another copy of the controller package.")
+    parser.add_argument("--before", type=Path, help="directory holding the other turtlebot_controller package")
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--config", nargs="+", choices=CONFIGS, default=list(CONFIGS))
+    args = parser.parse_args()
+    os.environ["ROS_DOMAIN_ID"] = str(150 + os.getpid() % 80)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    policy = Path(tempfile.mkdtemp(prefix="controller-policy-")) / "policy"
+    trained_size_policy(policy)
+    variants = {}
+    for name in args.config:
+        if args.before is not None:
+            path = os.pathsep.join(filter(None, (str(args.before.resolve()), os.environ.get("PYTHONPATH"))))
+            variants[f"before {name}"] = (CONFIGS[name], {"PYTHONPATH": path})
+        variants[name] = (CONFIGS[name], None)
+    for name, swarm in interleaved(policy, args.seconds, args.repeats, variants).items():
+        print(f"{name:20s} {swarm['per_robot']:.4f} cores per robot (lowest of {swarm['repeats']}; "
+              f"rtf {swarm['rtf']:.2f}, load {swarm['load_average']:.1f}, input age median "
+              f"{swarm['age_median'] * 1e3:.0f} ms, p95 {swarm['age_p95'] * 1e3:.0f} ms)")

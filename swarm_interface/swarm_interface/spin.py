@@ -39,8 +39,12 @@ HARD_DEADLINE_EXTRA = 1.5
 (its stacks in the log, exit status 1): still before an orchestrator's SIGKILL (SIGINT + 5 s + 2 s)."""
 
 
-def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
+def run_node(factory: Callable[[], Node], *, name: str, args=None,
+             turn: Callable[[Node, SingleThreadedExecutor], None] | None = None) -> int:
     """Spin the node ``factory()`` builds until SIGINT or SIGTERM; return the exit status.
+
+    ``turn(node, executor)`` is one turn of the node's loop, repeated until a stop is requested (default:
+    ``executor.spin_once(timeout_sec=SPIN_TIMEOUT)``); it must return within about ``SPIN_TIMEOUT`` s.
 
     A node whose construction raises ValueError (ArenaError, CommandError, bad
     parameter values) or a rclpy ParameterException (wrong parameter type) is not
@@ -73,7 +77,10 @@ def run_node(factory: Callable[[], Node], *, name: str, args=None) -> int:
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             while not stop:
-                executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+                if turn is None:
+                    executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+                else:
+                    turn(node, executor)
             executor.remove_node(node)
             node.destroy_node()
         finally:

@@ -86,6 +86,7 @@ class UiServer:
         self._thread.start()
         self._started.wait()
         if self._error is not None:
+            self._thread.join(timeout=5.0)
             raise ValueError(f"cannot serve the page on {host}:{port}: {self._error}") from None
 
     @property
@@ -107,7 +108,12 @@ class UiServer:
             self._loop.run_until_complete(self._start(host, port))
         except BaseException as exc:  # reported to the constructor
             self._error = exc
-            self._started.set()
+            try:
+                if self._runner is not None:
+                    self._loop.run_until_complete(self._runner.cleanup())
+            finally:
+                self._loop.close()  # here, not at exit: a loop collected then reports an invalid descriptor
+                self._started.set()
             return
         self._started.set()
         pusher = self._loop.create_task(self._push())

@@ -25,6 +25,7 @@ when the ground colour comes from the arena or the observation reads the heading
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -109,12 +110,16 @@ class ControllerCore:
         self.obs = LocalObservation(arena=arena, observation=observation)
         self.pose_lidar = PoseLidar(n_robots=len(robots)) if lidar_source == "poses" else None
         n = len(robots)
-        self._pos = np.zeros((n, 2))
-        self._theta = np.zeros(n)
-        self._pose_ns = np.full(n, -1, dtype=np.int64)
+        self._pos = [[0.0, 0.0] for _ in range(n)]
+        """Latest trusted position (m) of each robot, in ``robots`` order (floats: the lidar reads them as such)."""
+        self._theta = [0.0] * n
+        self._index = {r: k for k, r in enumerate(self.robots)}
+        self._pose_names = {r: f"pose of robot {r}" for r in self.robots}
         self._seen: dict[str, int] = {}
+        """Arrival (ns) of the latest (for a pose: the latest trusted) message of each input."""
         self._stamp: dict[str, int] = {}
         """Data stamp (ns) of the latest message of each input, as its header says."""
+        self._needed: tuple[bool, tuple[str, ...]] | None = None
         self._blocked, self._turn = False, 1.0
         self._pose_checks = {r: PoseCheck(f"pose of robot {r}", freeze_timeout=pose_freeze_timeout) for r in robots}
         self._warnings: dict[int, str] = {}
@@ -124,6 +129,12 @@ class ControllerCore:
     @property
     def needed(self) -> tuple[str, ...]:
         """Names of the inputs a step needs fresh."""
+        key = self.protection is not None  # the only setting a caller may change after construction
+        if self._needed is None or self._needed[0] != key:
+            self._needed = key, self._inputs_needed()
+        return self._needed[1]
+
+    def _inputs_needed(self) -> tuple[str, ...]:
         out = ["odom"]
         if self.lidar_source == "scan" or self.protection is not None:
             out.append("scan")
@@ -153,7 +164,7 @@ class ControllerCore:
         a0 = angle_min + self.scan_yaw
         if self.lidar_source == "scan":
             self.obs.set_scan(ranges, a0, angle_increment, range_max, range_min)
-        elif not (np.isfinite(angle_min) and np.isfinite(angle_increment) and angle_increment != 0):
+        elif not (math.isfinite(angle_min) and math.isfinite(angle_increment) and angle_increment != 0):
             raise ValueError(f"angle_min {angle_min} and angle_increment {angle_increment} must be finite, "
                              f"the increment non-zero")
         if self.protection is not None:
@@ -167,19 +178,21 @@ class ControllerCore:
                 z: float = 0.0, quaternion_norm: float = 1.0) -> Verdict:
         """World pose (m, m, rad; height ``z`` m; the received quaternion's norm) of robot ``robot``; used only
         if trusted (the returned verdict). Robots not in the swarm are ignored."""
-        if robot not in self.robots:
+        k = self._index.get(robot)
+        if k is None:
             return Verdict(False)
         verdict = self._pose_checks[robot].check(x, y, z, yaw, now_ns, quaternion_norm)
         if not verdict.fresh:
             if verdict.problem:
                 self._warnings[robot] = verdict.problem
             return verdict
-        self._warnings.pop(robot, None)
-        k = self.robots.index(robot)
-        self._pos[k] = x, y
-        self._theta[k] = yaw
-        self._pose_ns[k] = now_ns
-        self._stamp[f"pose of robot {robot}"] = now_ns if stamp_ns is None else stamp_ns
+        if self._warnings:
+            self._warnings.pop(robot, None)
+        self._pos[k] = [float(x), float(y)]
+        self._theta[k] = float(yaw)
+        name = self._pose_names[robot]
+        self._seen[name] = now_ns
+        self._stamp[name] = now_ns if stamp_ns is None else stamp_ns
         if k == self._me:
             self.obs.set_pose(x, y, yaw)
         return verdict
@@ -194,14 +207,18 @@ class ControllerCore:
 
     # -------------------------------------------------------------- stepping
 
+    def inputs_since(self, stamp_ns: int) -> bool:
+        """Whether every needed input has a message (for a pose: a trusted one) stamped ``stamp_ns`` or later."""
+        stamps = self._stamp
+        for name in self.needed:
+            if stamps.get(name, -1) < stamp_ns:
+                return False
+        return True
+
     def missing(self, now_ns: int) -> tuple[str, ...]:
         """The needed inputs never received or older than the timeout at ``now_ns``."""
-        seen = dict(self._seen)
-        for k, r in enumerate(self.robots):
-            if self._pose_ns[k] >= 0:
-                seen[f"pose of robot {r}"] = int(self._pose_ns[k])
-        return tuple(name for name in self.needed
-                     if name not in seen or now_ns - seen[name] > self.timeout_ns)
+        seen, timeout = self._seen, self.timeout_ns
+        return tuple(name for name in self.needed if (t := seen.get(name)) is None or now_ns - t > timeout)
 
     def step(self, now_ns: int) -> Decision:
         """The command for the control step at ``now_ns`` (see the module docstring)."""
@@ -211,7 +228,7 @@ class ControllerCore:
                 self.protection.reset()
             return Decision(cmd=np.zeros(2), missing=missing, warnings=self.warnings)
         if self.pose_lidar is not None:
-            self.obs.set_sectors(self.pose_lidar.sectors(self._pos, self._theta)[self._me])
+            self.obs.set_sectors(self.pose_lidar.sectors_of(self._me, self._pos, self._theta))
         bumped = self.obs.bumper
         obs = self.obs.read()
         raw = np.asarray(self.policy(obs), dtype=np.float64).reshape(-1)
@@ -228,8 +245,9 @@ class ControllerCore:
             cmd = self.protection.filter(cmd, bumper=bumped, blocked=self._blocked, turn=self._turn)
             protecting = bool(self.protection.active)
         newest = max(self._stamp[name] for name in self.needed if name in self._stamp)
-        return Decision(cmd=clamp_action(cmd), protecting=protecting, problem=problem, obs=obs,
-                        newest_age=(now_ns - newest) / NS, warnings=self.warnings)
+        # only the protection's own command can leave the limits: the policy's is clamped already
+        return Decision(cmd=clamp_action(cmd) if protecting else cmd, protecting=protecting, problem=problem,
+                        obs=obs, newest_age=(now_ns - newest) / NS, warnings=self.warnings)
 
     @property
     def warnings(self) -> tuple[str, ...]:

@@ -19,6 +19,18 @@ is published on shutdown.
 Defaults are a TurtleBot 4's (:mod:`turtlebot_controller.turtlebot4`); ``swarmgail controller``
 passes the simulator's (``scan_yaw`` 0, ``pose_freeze_timeout`` 0).
 
+The node runs its own loop (:meth:`ControllerNode.serve`, :func:`main`), not an executor's: one
+reused wait set on its inputs (held by a :class:`~swarm_interface.tap.Tap`, which no executor
+spins) and the time source's ``/clock``, each message taken as it arrives and read from its CDR
+bytes, the command published as CDR bytes, the control step when the node clock reaches it (the
+schedule of a ROS timer, :class:`Schedule`), and the executor turned only for what it serves
+(parameter services and clients, waited on every 0.1 s; QoS events every 5 s). On simulated time
+a step waits (at most 10 ms of wall time) until the inputs stamped with its time are in, and
+while they keep coming the ``/clock`` (published just before them) is taken with them instead of
+waking the loop by itself. Rclpy's executor spent on each message and timer several times the
+step's own cost: at 10 Hz the node took 0.08 cores of this 2-core machine
+(``benchmarks/README.md``, ``controller``).
+
 Every ``graph_check_period`` s (wall clock) the node looks at the ROS graph: the type of
 ``cmd_vel``'s subscribers (the node does not report driving until one hears the type it
 publishes), the publishers of the pose topics (another type, e.g. an older Vicon receiver's
@@ -74,28 +86,44 @@ from __future__ import annotations
 
 import json
 import math
+import struct
+import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 from geometry_msgs.msg import PoseArray, PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import GetParameters
-from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, String, UInt8
 
 from swarm_interface import topics
-from swarm_interface.ros_messages import quaternion_to_yaw, stamp_to_ns
-from swarm_interface.spin import run_node
+from swarm_interface.ros_messages import (
+    CDR_LE,
+    odometry_speed_of,
+    pose_array_of,
+    pose_stamped_of,
+    quaternion_to_yaw,
+    split_ns,
+    stamp_to_ns,
+)
+from swarm_interface.spin import SPIN_TIMEOUT, run_node
+from swarm_interface.tap import Tap
 from swarm_robot.arena import load_arena
 from swarm_robot.protection import HardwareProtection
 from turtlebot_controller.core import ControllerCore, Decision
 from turtlebot_controller.hazards import bumped, hazard_vector_type
 from turtlebot_controller.mocap import FREEZE_TIMEOUT, POSE_ARRAY_TYPE, POSE_TYPE, pose_type_problem
 from turtlebot_controller.policy_runtime import load_policy
+from turtlebot_controller.shared_files import arena_path
 from turtlebot_controller.turtlebot4 import (
     HAZARD_HINT,
     LIDAR_YAW,
@@ -114,6 +142,15 @@ ACK_TIMEOUT = 1.0
 """Seconds to wait on shutdown for the subscribers to acknowledge the final stop."""
 HAZARD_GRACE = 3
 """Graph checks without a hazard_detection publisher before it is reported (discovery takes a few s)."""
+IDLE_PERIOD_NS = 1_000_000_000
+"""Wall time between idle reports (while no control step runs)."""
+EXECUTOR_PERIOD_NS = 5_000_000_000
+"""Wall time between turns of the executor that nothing of its own asked for (QoS events)."""
+SERVICE_PERIOD_NS = 100_000_000
+"""Wall time after which the loop's next wait includes the executor's entities (services, clients, timers); as
+the wait lasts at most ``SPIN_TIMEOUT``, a parameter request waits at most the two together."""
+STEP_GRACE_NS = 10_000_000
+"""Wall time a step on simulated time waits at most for the inputs stamped with its time."""
 
 
 def robot_topics(namespace: str, robot: int) -> dict[str, str]:
@@ -164,35 +201,43 @@ class ControllerNode(Node):
         policy = load_policy(p["policy"])
         self.core = ControllerCore(
             policy=policy, observation=policy.observation, robots=robots, robot=robot, lidar_source=lidar,
-            arena=load_arena(p["arena_file"]) if p["arena_file"] else None,
+            arena=load_arena(arena_path(p["arena_file"])) if p["arena_file"] else None,
             protection=HardwareProtection() if p["protection"] else None,
             input_timeout=float(p["input_timeout"]), scan_yaw=float(p["scan_yaw"]),
             pose_freeze_timeout=float(p["pose_freeze_timeout"]))
 
         names = robot_topics(p["namespace"], robot)
         qos = SENSOR_QOS[p["sensor_qos"]]
-        now = self._now
-        self.create_subscription(Odometry, names["odom"], lambda m: self.core.on_odom(
-            m.twist.twist.linear.x, now(), _stamp(m)), qos)
+        self._tap = Tap(self)
+        """The input subscriptions, taken by :meth:`serve` (raw CDR bytes)."""
+        self._inputs: dict[int, tuple] = {}
+        """By subscription handle pointer, in subscription order: (handle, message type, callback(bytes))."""
+        self._arrival = 0
+        """Node clock (ns) of the messages being taken (their arrival: the loop's wake)."""
+        self._clock_ns: int | None = None
+        """The node clock (ns) as the last ``/clock`` the loop handed to the time source set it (None: ask it)."""
+        self._listen(Odometry, names["odom"], self._on_odom, qos)
         if "scan" in self.core.needed:
-            self.create_subscription(LaserScan, names["scan"], self._on_scan, qos)
+            self._listen(LaserScan, names["scan"], self._on_scan, qos)
         if bumper_source == "hazard_detection":
-            self.create_subscription(hazards, names["hazard_detection"], self._on_hazards, qos)
+            self._listen(hazards, names["hazard_detection"],
+                         lambda data: self._on_hazards(deserialize_message(data, hazards)), qos)
         else:
-            self.create_subscription(Bool, names["bumper"], lambda m: m.data and self.core.on_bump(), qos)
+            self._listen(Bool, names["bumper"], lambda data: _byte_of(data, Bool) and self.core.on_bump(), qos)
         pose_of = robots if lidar == "poses" else [robot] if any("pose of" in n for n in self.core.needed) else []
         self._pose_topics: dict[str, str] = {}
         """Pose topic -> the message type read from it (checked against its publishers)."""
         if pose_of and p["pose_array_topic"]:
             self._pose_topics[p["pose_array_topic"]] = POSE_ARRAY_TYPE
-            self.create_subscription(PoseArray, p["pose_array_topic"],
-                                     lambda m, rs=tuple(pose_of): self._on_pose_array(rs, m), qos)
+            self._listen(PoseArray, p["pose_array_topic"],
+                         lambda data, rs=tuple(pose_of): self._on_pose_array(rs, data), qos)
         for r in pose_of if not p["pose_array_topic"] else ():
             name = topics.robot_topic(p["pose_topic"], r)
             self._pose_topics[name] = POSE_TYPE
-            self.create_subscription(PoseStamped, name, lambda m, r=r: self._on_pose(r, m), qos)
+            self._listen(PoseStamped, name, lambda data, r=r: self._on_pose(r, data), qos)
         if not p["arena_file"]:
-            self.create_subscription(UInt8, names["ground_color"], lambda m: self.core.on_color(m.data, now()), qos)
+            self._listen(UInt8, names["ground_color"],
+                         lambda data: self.core.on_color(_byte_of(data, UInt8), self._arrival), qos)
         self._names = names
         self._cmd_vel_type = p["cmd_vel_type"]
         self._cmd_pub = None
@@ -207,10 +252,25 @@ class ControllerNode(Node):
         self._last: Decision | None = None
         self._status_ns = -STATUS_PERIOD_NS
         self._steps = 0
-        self.create_timer(1.0 / rate, self._control)
+        self._step_timer = Schedule(int(1.0 / rate * 1e9), self._now())
+        """The control step's timer on the node clock (simulated time against the simulator)."""
         self._steady_steps = -1
-        self.create_timer(1.0, self._idle_status, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.create_timer(check_period, self._check_graph, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = time.monotonic_ns()
+        self._idle_timer = Schedule(IDLE_PERIOD_NS, steady)
+        self._graph_timer = Schedule(int(check_period * 1e9), steady)
+        self._executor_timer = Schedule(EXECUTOR_PERIOD_NS, steady)
+        self._pending: int | None = None
+        """Wall deadline (ns, steady) of a step that is due and waits for its inputs (simulated time)."""
+        self._pending_clock = 0
+        self._complete_ticks = 0
+        """Consecutive steps on simulated time whose inputs were all in: from 2 on, the inputs' arrival wakes the
+        loop and the ``/clock`` is taken then (it comes first), one wake a period fewer."""
+        self._service_timer = Schedule(SERVICE_PERIOD_NS, steady)
+        self._wait_sets: dict[tuple[bool, int], object] = {}
+        self._wait_counts: tuple[int, ...] = ()
+        self._entities: tuple | None = None
+        """Handles the loop waits on (None: to be listed again, after anything that may change them)."""
+        self._own: list = []
         self._check_graph()
         self.get_logger().info(
             f"robot {robot}: policy {p['policy']} at {rate:g} Hz on {names['cmd_vel']} "
@@ -219,12 +279,24 @@ class ControllerNode(Node):
             f"inputs stale after {p['input_timeout']:g} s")
 
     def _now(self) -> int:
+        """The node clock (ns): on simulated time the ``/clock`` the loop took last (what the time source set)."""
+        if self._clock_ns is not None:
+            return self._clock_ns
         return self.get_clock().now().nanoseconds
 
-    def _on_scan(self, msg: LaserScan) -> None:
+    def _listen(self, msg_type, topic: str, callback: Callable[[bytes], None], qos) -> None:
+        """Subscribe ``callback`` (the message's CDR bytes) to ``topic`` on the tap; :meth:`serve` takes them."""
+        sub = self._tap.subscribe(msg_type, topic, callback, qos, check_qos=True)
+        self._inputs[sub.handle.pointer] = (sub.handle, sub.msg_type, callback)
+
+    def _on_odom(self, data: bytes) -> None:
+        stamp, v = odometry_speed_of(data)
+        self.core.on_odom(v, self._arrival, stamp)
+
+    def _on_scan(self, data: bytes) -> None:
+        stamp, ranges, angle_min, angle_increment, range_min, range_max = _laser_scan_of(data)
         try:
-            self.core.on_scan(msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max,
-                              self._now(), _stamp(msg))
+            self.core.on_scan(ranges, angle_min, angle_increment, range_min, range_max, self._arrival, stamp)
         except ValueError as exc:
             self.get_logger().warning(f"ignoring a malformed scan: {exc}", throttle_duration_sec=5.0)
 
@@ -232,19 +304,128 @@ class ControllerNode(Node):
         if bumped(d.type for d in msg.detections):
             self.core.on_bump()
 
-    def _on_pose(self, robot: int, msg: PoseStamped) -> None:
-        self._take_pose(robot, msg.pose, self._now(), _stamp(msg))
+    def _on_pose(self, robot: int, data: bytes) -> None:
+        stamp, *pose = pose_stamped_of(data)
+        self._take_pose(robot, pose, self._arrival, stamp)
 
-    def _on_pose_array(self, robots: tuple[int, ...], msg: PoseArray) -> None:
-        now, stamp = self._now(), _stamp(msg)
+    def _on_pose_array(self, robots: tuple[int, ...], data: bytes) -> None:
+        stamp, poses = pose_array_of(data)
+        rows = poses.tolist()
         for r in robots:
-            if r < len(msg.poses):
-                self._take_pose(r, msg.poses[r], now, stamp)
+            if r < len(rows):
+                self._take_pose(r, rows[r], self._arrival, stamp)
 
     def _take_pose(self, robot: int, pose, now: int, stamp: int) -> None:
-        q, x = pose.orientation, pose.position
-        self.core.on_pose(robot, x.x, x.y, quaternion_to_yaw(q.x, q.y, q.z, q.w), now, stamp, z=x.z,
-                          quaternion_norm=math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w))
+        """``pose`` = (x, y, z, qx, qy, qz, qw) in metres."""
+        x, y, z, qx, qy, qz, qw = pose
+        self.core.on_pose(robot, x, y, quaternion_to_yaw(qx, qy, qz, qw), now, stamp, z=z,
+                          quaternion_norm=math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw))
+
+    # ------------------------------------------------------------------ the loop
+
+    def serve(self, executor, timeout: float) -> None:
+        """One turn of the node's loop: wait up to ``timeout`` s (less when the step is due on wall time) for its
+        inputs and the ``/clock`` (and, every :data:`SERVICE_PERIOD_NS`, the executor's entities); take the
+        ready messages, one per subscription (the node's own, i.e. the time source's ``/clock``, first, as
+        the executor would); run the control step, the idle report and the graph check when their timers are
+        due (the last two at the first wake after, at most ``timeout`` late); and turn ``executor`` (which
+        holds this node) once for each of its ready timers and services, twice for each ready client (the
+        answer, then its future's callbacks), and every :data:`EXECUTOR_PERIOD_NS`.
+
+        On simulated time a step waits until every input it needs carries the step's stamp (the simulator
+        publishes them just after the clock), for at most :data:`STEP_GRACE_NS` of wall time."""
+        sim_time = self.get_clock().ros_time_is_active
+        if not sim_time:
+            self._clock_ns = None
+        wait_ns = int(timeout * 1e9)  # the once-a-second duties wait for the next wake (at most ``timeout``)
+        if self._pending is not None:
+            wait_ns = min(wait_ns, self._pending - time.monotonic_ns())
+        elif not sim_time:  # the clock moves by itself: the step is a deadline
+            wait_ns = min(wait_ns, self._step_timer.until(self._now()))
+        everything = self._service_timer.due(time.monotonic_ns())
+        with_clock = everything or self._complete_ticks < 2
+        subs, timers, clients, services = self._wait(max(wait_ns, 0), everything, with_clock)
+        for sub in self._own:  # the time source's /clock (taken whenever there, waited on or not)
+            if (not with_clock or sub.handle.pointer in subs) and (
+                    taken := sub.handle.take_message(sub.msg_type, sub.raw)):
+                sub.callback(taken[0])
+                if sim_time and sub.msg_type is ClockMsg and sub.topic_name == topics.CLOCK:
+                    self._clock_ns = stamp_to_ns(taken[0].clock.sec, taken[0].clock.nanosec)
+        now = self._arrival = self._now()
+        for pointer in subs:  # one message each: a subscription with more is ready again at once
+            if (reader := self._inputs.get(pointer)) is not None and (taken := reader[0].take_message(
+                    reader[1], True)) is not None:
+                reader[2](taken[0])
+        steady = time.monotonic_ns()
+        self._run_steps(now, steady, sim_time)
+        if self._idle_timer.due(steady):
+            self._idle_status()
+        if self._graph_timer.due(steady):
+            self._check_graph()
+            self._entities = None
+        turns = len(timers) + 2 * len(clients) + len(services) + self._executor_timer.due(steady)
+        for _ in range(turns):
+            executor.spin_once(timeout_sec=0.0)
+        if turns:  # the executor's callbacks may have made or destroyed entities, or set the clock
+            self._entities = self._clock_ns = None
+
+    def _run_steps(self, now: int, steady: int, sim_time: bool) -> None:
+        """The control steps due at ``now`` (node clock; ``steady``: wall), see :meth:`serve`."""
+        while True:
+            if self._pending is None:
+                if not self._step_timer.due(now):
+                    return
+                complete = not sim_time or self.core.inputs_since(now)
+                if not complete:
+                    self._pending, self._pending_clock = steady + STEP_GRACE_NS, now
+                    return
+            else:
+                complete = self.core.inputs_since(now)
+                if steady < self._pending and now == self._pending_clock and not complete:
+                    return
+            self._pending = None
+            self._complete_ticks = self._complete_ticks + 1 if sim_time and complete else 0
+            self._control(now)
+
+    def _wait(self, timeout_ns: int, everything: bool, with_clock: bool) -> tuple:
+        """Handle pointers of the ready (subscriptions, timers, clients, services) after waiting up to
+        ``timeout_ns`` for one: the inputs, with ``with_clock`` the node's subscriptions (the time source's),
+        and with ``everything`` also the executor's entities (each an rmw wait costs by the entity)."""
+        if self._entities is None:
+            self._own = list(self.subscriptions)
+            handles = ([s.handle for s in self._own], [reader[0] for reader in self._inputs.values()],
+                       [t.handle for t in self.timers], [c.handle for c in self.clients],
+                       [s.handle for s in self.services])
+            counts = tuple(len(h) for h in handles)
+            if counts != self._wait_counts:
+                self._wait_sets = {}
+            self._entities, self._wait_counts = handles, counts
+        own, inputs, timers, clients, services = self._entities
+        subs = own + inputs if with_clock or everything else inputs
+        if not everything:
+            timers = clients = services = ()
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        with self.context.handle:
+            if (ws := self._wait_sets.get((everything, len(subs)))) is None:
+                ws = self._wait_sets[everything, len(subs)] = _rclpy.WaitSet(
+                    len(subs), 0, len(timers), len(clients), len(services), 0, self.context.handle)
+            ws.clear_entities()
+            for handle in subs:
+                ws.add_subscription(handle)
+            for handle in timers:
+                ws.add_timer(handle)
+            for handle in clients:
+                ws.add_client(handle)
+            for handle in services:
+                ws.add_service(handle)
+            ws.wait(timeout_ns)
+            ready = (ws.get_ready_entities("subscription"), ws.get_ready_entities("timer") if timers else (),
+                     ws.get_ready_entities("client") if clients else (),
+                     ws.get_ready_entities("service") if services else ())
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        return ready
 
     # ------------------------------------------------------------------ the ROS graph
 
@@ -320,29 +501,24 @@ class ControllerNode(Node):
                 "problem": None, "newest_age": None, "warnings": self.warnings, "stamp": now / 1e9, "idle": True})))
         self._steady_steps = self._steps
 
-    def _control(self) -> None:
+    def _control(self, now: int) -> None:
         self._steps += 1
-        now = self._now()
         decision = self.core.step(now)
-        self._send(decision.cmd)
+        self._send(decision.cmd, now)
         self._report(decision, now)
 
     def _link_missing(self) -> list[str]:
         return [f"a cmd_vel subscriber ({self._link_problem})"] if self._link_problem else []
 
-    def _send(self, cmd: np.ndarray) -> None:
+    def _send(self, cmd: np.ndarray, now: int) -> None:
+        """Publish (v, w) as the CDR bytes of the Twist or TwistStamped (frame ``base_link``, stamped ``now``)."""
         if self._cmd_pub is None:
             return
         v, w = float(cmd[0]), float(cmd[1])
         if self._cmd_type == TWIST_STAMPED:
-            msg = TwistStamped()
-            msg.header.stamp = self.get_clock().now().to_msg()
-            msg.header.frame_id = "base_link"
-            msg.twist.linear.x, msg.twist.angular.z = v, w
+            self._cmd_pub.publish(_twist_stamped_cdr(now, v, w))
         else:
-            msg = Twist()
-            msg.linear.x, msg.angular.z = v, w
-        self._cmd_pub.publish(msg)
+            self._cmd_pub.publish(_TWIST.pack(*CDR_HEADER, v, 0.0, 0.0, 0.0, 0.0, w))
 
     def _report(self, d: Decision, now: int) -> None:
         """Log state changes once; publish the status on change and every second."""
@@ -371,10 +547,38 @@ class ControllerNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the robot before leaving: a zero command, acknowledged by the subscribers (up to 1 s)."""
-        self._send(np.zeros(2))
+        self._send(np.zeros(2), self._now())
         if self._cmd_pub is not None:
             self._cmd_pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
+        self._tap.destroy()
         super().destroy_node()
+
+
+class Schedule:
+    """A timer's schedule as rcl keeps it (``rcl_timer_call``): due every ``period_ns`` from ``start_ns``;
+    a call that is late by whole periods skips them (and may be due again at once, as rcl's is), and a
+    clock that jumps back before the last call restarts the period (rcl's jump handling)."""
+
+    def __init__(self, period_ns: int, start_ns: int):
+        self.period_ns = int(period_ns)
+        self.last_ns = int(start_ns)
+        self.next_ns = self.last_ns + self.period_ns
+
+    def until(self, now_ns: int) -> int:
+        """Nanoseconds until the schedule is due (<= 0: due)."""
+        return self.next_ns - now_ns
+
+    def due(self, now_ns: int) -> bool:
+        """Whether a call is due at ``now_ns``; if so, the call is counted (the schedule moves on)."""
+        if now_ns < self.last_ns:
+            self.last_ns, self.next_ns = now_ns, now_ns + self.period_ns
+        if self.next_ns > now_ns:
+            return False
+        self.last_ns = now_ns
+        self.next_ns += self.period_ns
+        if self.next_ns < now_ns:
+            self.next_ns += (1 + (now_ns - self.next_ns - 1) // self.period_ns) * self.period_ns
+        return True
 
 
 def _stamp(msg) -> int:
@@ -382,8 +586,56 @@ def _stamp(msg) -> int:
     return stamp_to_ns(msg.header.stamp.sec, msg.header.stamp.nanosec)
 
 
+_HEADER = struct.Struct("<iII")
+_SCAN = struct.Struct("<7fI")
+"""angle_min, angle_max, angle_increment, time_increment, scan_time, range_min, range_max, len(ranges)."""
+CDR = (CDR_LE, b"\x00\x00")
+"""Plain CDR, little- and big-endian: a one-byte message's payload is its byte either way."""
+
+
+CDR_HEADER = (0, 1, 0, 0)
+"""The encapsulation bytes of little-endian CDR (:data:`~swarm_interface.ros_messages.CDR_LE` and options)."""
+_TWIST = struct.Struct("<4B6d")
+_BASE_LINK = b"base_link\0"
+_TWIST_STAMPED = struct.Struct(f"<4BiII{len(_BASE_LINK)}s{(-(12 + len(_BASE_LINK))) % 8}x6d")
+
+
+def _twist_stamped_cdr(stamp_ns: int, v: float, w: float) -> bytes:
+    """The CDR bytes of a geometry_msgs/TwistStamped in ``base_link`` stamped ``stamp_ns`` (what
+    ``serialize_message`` gives, padding aside)."""
+    sec, nanosec = split_ns(stamp_ns)
+    return _TWIST_STAMPED.pack(*CDR_HEADER, sec, nanosec, len(_BASE_LINK), _BASE_LINK, v, 0.0, 0.0, 0.0, 0.0, w)
+
+
+def _laser_scan_of(data: bytes) -> tuple:
+    """``(stamp ns, ranges (float32), angle_min, angle_increment, range_min, range_max)`` of a serialised
+    sensor_msgs/LaserScan: read from little-endian CDR (the ranges a read-only view of ``data``),
+    deserialised from anything else."""
+    if len(data) >= 16 and data[:2] == CDR_LE:
+        sec, nanosec, length = _HEADER.unpack_from(data, 4)
+        offset = 16 + length
+        offset += (-(offset - 4)) % 4
+        if len(data) >= offset + _SCAN.size:
+            angle_min, _, angle_increment, _, _, range_min, range_max, count = _SCAN.unpack_from(data, offset)
+            if len(data) >= offset + _SCAN.size + 4 * count:
+                ranges = np.frombuffer(data, dtype="<f4", count=count, offset=offset + _SCAN.size)
+                return stamp_to_ns(sec, nanosec), ranges, angle_min, angle_increment, range_min, range_max
+    msg = deserialize_message(data, LaserScan)
+    return _stamp(msg), msg.ranges, msg.angle_min, msg.angle_increment, msg.range_min, msg.range_max
+
+
+def _byte_of(data: bytes, msg_type) -> int:
+    """The value of a serialised one-byte message (std_msgs/Bool, UInt8)."""
+    if len(data) >= 5 and data[:2] in CDR:
+        return data[4]
+    return int(deserialize_message(data, msg_type).data)
+
+
 def main(args=None) -> int:
-    return run_node(ControllerNode, name=NODE_NAME, args=args)
+    """Run the node until SIGINT or SIGTERM (:func:`swarm_interface.spin.run_node`) with its own loop
+    (:meth:`ControllerNode.serve`) instead of the executor's."""
+    return run_node(ControllerNode, name=NODE_NAME, args=args,
+                    turn=lambda node, executor: node.serve(executor, SPIN_TIMEOUT))
 
 
 if __name__ == "__main__":

@@ -12,12 +12,15 @@ last coloured patch) to the 10 values.
 """
 from __future__ import annotations
 
+import math
+from array import array
+
 import numpy as np
 
 from swarm_robot.arena import Arena
 from swarm_robot.observation_sets import LocalExtras
-from swarm_robot.robot_model import BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, WHITE
-from swarm_robot.sensors import GroundSensor, SectorLidar, sectors_from_scan
+from swarm_robot.robot_model import BLACK, GRAY, LIDAR_RANGE, N_SECTORS, OBS_DIM, RADIUS, SECTOR_WIDTH, WHITE
+from swarm_robot.sensors import CAP32, GroundSensor, SectorLidar, sectors_from_scan
 
 FAR = 1.0e4
 """Distance (m) at which robots without a pose are parked, beyond every sector."""
@@ -35,6 +38,9 @@ class PoseLidar:
         self.n_robots = int(n_robots)
         self._lidar = SectorLidar()
         self._parked = np.stack((FAR * (1.0 + np.arange(self.n_robots)), np.full(self.n_robots, FAR)), axis=-1)
+        bounds = np.arange(1, N_SECTORS) * SECTOR_WIDTH  # SectorLidar's half-plane tests, for one robot
+        self._bound_cos, self._bound_sin = np.cos(bounds).tolist(), np.sin(bounds).tolist()
+        self._cap = float(CAP32)
 
     def sectors(self, pos: np.ndarray, theta: np.ndarray, known: np.ndarray | None = None) -> np.ndarray:
         """Sector readings (N, 5) float32 m of every robot from positions (N, 2) m and headings (N,) rad;
@@ -44,6 +50,38 @@ class PoseLidar:
             pos = np.where(np.asarray(known)[:, None], pos, self._parked)
             theta = np.where(known, theta, 0.0)
         return self._lidar.of_poses(pos, theta)
+
+    def sectors_of(self, i: int, pos, theta) -> np.ndarray:
+        """Robot ``i``'s row of :meth:`sectors` (5,) float32 m (every robot known; ``pos`` (N, 2) and ``theta``
+        (N,) as arrays or lists): the same arithmetic on robot i's pairs only, in float64 scalars (a control
+        step needs only its own robot's, and for a few robots numpy's per-call cost is most of the work).
+
+        Bit-identical to :class:`~swarm_robot.sensors.SectorLidar`: the same float64 operations in the same
+        order, the ranges rounded to float32 as it rounds them, and each sector's minimum over the robots in
+        it (SectorLidar adds ``HIDE`` to the others' ranges, which puts them beyond the cap)."""
+        if self.n_robots == 1:
+            return np.full(N_SECTORS, LIDAR_RANGE, dtype=np.float32)
+        theta32 = np.asarray(theta, dtype=np.float32)
+        c, s = float(np.cos(theta32)[i]), float(np.sin(theta32)[i])
+        xy = pos.tolist() if isinstance(pos, np.ndarray) else pos
+        xi, yi = xy[i]
+        bc, bs = self._bound_cos, self._bound_sin
+        ranges, sectors = [], []
+        for j, (xj, yj) in enumerate(xy):
+            if j == i:
+                continue
+            dx, dy = xi - xj, yi - yj
+            ranges.append(math.sqrt(dx * dx + dy * dy) - RADIUS)
+            behind, right = dx * c + dy * s, dy * c - dx * s
+            if right <= 0:
+                sectors.append((right * bc[0] <= behind * bs[0]) + (right * bc[1] <= behind * bs[1]))
+            else:
+                sectors.append((right * bc[2] <= behind * bs[2]) + (right * bc[3] <= behind * bs[3]) + 2)
+        out = [self._cap] * N_SECTORS
+        for r, k in zip(array("f", ranges), sectors):  # array("f"): float32, rounded as numpy rounds
+            if r < out[k]:
+                out[k] = r
+        return np.array(out, dtype=np.float32)
 
 
 class LocalObservation:
@@ -66,7 +104,7 @@ class LocalObservation:
 
     def set_speed(self, v: float) -> None:
         """Forward speed (m/s) from odometry; non-finite readings are ignored."""
-        if np.isfinite(v):
+        if math.isfinite(v):
             self.speed = abs(float(v))
 
     def set_scan(self, ranges, angle_min: float, angle_increment: float, range_max: float, range_min: float = 0.0):
@@ -81,7 +119,7 @@ class LocalObservation:
 
     def set_pose(self, x: float, y: float, yaw: float) -> None:
         """World pose (m, m, rad); drives the virtual ground sensor when an arena is set."""
-        if not all(np.isfinite((x, y, yaw))):
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
             return
         self.pose = (x, y, yaw)
         if self._ground is not None:
