@@ -508,6 +508,8 @@ class ControllerNode(Node):
         self._report(decision, now)
 
     def _link_missing(self) -> list[str]:
+        if self._link_problem and self._cmd_pub is not None and self._cmd_pub.get_subscription_count() > 0:
+            self._link_problem = None  # matched: a subscriber of the published type hears it (before the graph check)
         return [f"a cmd_vel subscriber ({self._link_problem})"] if self._link_problem else []
 
     def _send(self, cmd: np.ndarray, now: int) -> None:
@@ -523,8 +525,8 @@ class ControllerNode(Node):
     def _report(self, d: Decision, now: int) -> None:
         """Log state changes once; publish the status on change and every second."""
         last, log = self._last, self.get_logger()
-        if self._link_problem:
-            d = replace(d, missing=(*d.missing, *self._link_missing()))
+        if self._link_problem and (link := self._link_missing()):
+            d = replace(d, missing=(*d.missing, *link))
         changed = last is None or (d.missing, d.protecting, d.problem, d.warnings) != (
             last.missing, last.protecting, last.problem, last.warnings)
         if d.missing and last is None:
