@@ -23,7 +23,9 @@ try:
     from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 except ImportError:  # Humble: the same classes in rclpy.qos_event (deprecated since Iron)
     from rclpy.qos_event import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+from swarm_interface.topics import SENSOR_DEPTH
 
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE)
@@ -60,3 +62,9 @@ def publisher_events(i: int) -> PublisherEventCallbacks:
 def subscription_events(i: int) -> SubscriptionEventCallbacks:
     """Event callbacks for robot ``i``'s subscription: rclpy's defaults for robot 0 only."""
     return SubscriptionEventCallbacks(use_default_callbacks=i == 0)
+
+
+SENSOR_QOS = {"sensor_data": qos_profile_sensor_data,
+              "reliable": QoSProfile(depth=SENSOR_DEPTH, reliability=ReliabilityPolicy.RELIABLE)}
+"""QoS of robot sensor subscriptions by name (a ``sensor_qos`` parameter): ``sensor_data`` (best effort: matches
+best-effort drivers such as the Create 3's and reliable publishers alike) or ``reliable``."""

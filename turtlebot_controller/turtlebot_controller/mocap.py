@@ -18,6 +18,7 @@ Times are nanoseconds of the node's clock.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -64,7 +65,7 @@ class PoseCheck:
         """Judge a pose at ``now_ns``: position (``x``, ``y``, ``z``) m, heading ``yaw`` rad, and the norm of
         the orientation quaternion as received (0 for the all-zero quaternion of an occluded subject)."""
         values = (float(x), float(y), float(z), float(yaw))
-        if not (all(np.isfinite(values)) and np.isfinite(quaternion_norm)):
+        if not (all(map(math.isfinite, values)) and math.isfinite(quaternion_norm)):
             return Verdict(False, f"{self.name}: non-finite pose {values}")
         if quaternion_norm < 1e-6 or not any(values):
             return Verdict(False, f"{self.name}: all-zero pose (the receiver's way of saying occluded)")

@@ -99,13 +99,13 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Bool, String, UInt8
 
 from swarm_interface import topics
+from swarm_interface.qos import SENSOR_QOS
 from swarm_interface.ros_messages import (
     CDR_LE,
     odometry_speed_of,
@@ -135,8 +135,6 @@ from turtlebot_controller.turtlebot4 import (
 
 NODE_NAME = "turtlebot_controller"
 DEFAULT_NAMESPACE = "/robot_{i}"
-SENSOR_QOS = {"sensor_data": qos_profile_sensor_data,
-              "reliable": QoSProfile(depth=topics.SENSOR_DEPTH, reliability=ReliabilityPolicy.RELIABLE)}
 STATUS_PERIOD_NS = 1_000_000_000
 ACK_TIMEOUT = 1.0
 """Seconds to wait on shutdown for the subscribers to acknowledge the final stop."""

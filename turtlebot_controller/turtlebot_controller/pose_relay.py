@@ -24,17 +24,15 @@ import math
 from geometry_msgs.msg import Pose, PoseArray, PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from swarm_interface import topics
+from swarm_interface.qos import SENSOR_QOS
 from swarm_interface.ros_messages import quaternion_to_yaw, stamp_to_ns
 from swarm_interface.spin import run_node
 from turtlebot_controller.mocap import FREEZE_TIMEOUT, POSE_TYPE, PoseRelayCore, pose_type_problem
 
 NODE_NAME = "pose_relay"
 NS = 1_000_000_000
-SENSOR_QOS = {"sensor_data": qos_profile_sensor_data,
-              "reliable": QoSProfile(depth=topics.SENSOR_DEPTH, reliability=ReliabilityPolicy.RELIABLE)}
 
 
 class PoseRelayNode(Node):
